@@ -185,9 +185,9 @@ def test_conservation_3d_shear_half_box(ti_cpu, monkeypatch):
 
 # ---- 2. surface diffusion of a mode ----------------------------------------------------------------
 def test_diffusion_decay_rate(ti_cpu):
-    """cos(2 theta) mode on the drop at res 10 (Pe_s = 1, beta = 0), t = 0.25 (200 steps): the fitted decay
-    rate matches k^2 D_s / R^2 = 4. Measured: 3.9926 (-0.19 %; the scene gives 0.2 % at res 20); tolerance 1 %.
-    Mass drift 2e-16."""
+    """cos(2 theta) mode on the drop at res 10 (Pe_s = 1, beta = 0), t = 0.25 (100 fluid steps of 2 surfactant
+    sub-steps): the fitted decay rate matches k^2 D_s / R^2 = 4. Measured: 3.9866 (-0.34 %); tolerance 1 %.
+    Mass drift 4e-16."""
     scene, values, st = drop_2d()
     sim = solver(st, values["density_error_bound"])
     history = []
@@ -205,6 +205,29 @@ def test_diffusion_decay_rate(ti_cpu):
           f"{out['decay_rate_rel_error']:.2e}, mass drift {out['surfactant_mass_rel_drift']:.1e}")
     assert history[-1]["mode_amplitude"] < 0.5 * history[0]["mode_amplitude"]
     assert out["decay_rate_rel_error"] < 0.01
+    assert abs(out["surfactant_mass_rel_drift"]) < 1e-13
+
+
+def test_diffusion_in_substeps(ti_cpu):
+    """Pe_s = 0.2 (D_s = 5): the diffusion limit is 10x below the fluid step, so each fluid step runs 10
+    surfactant sub-steps on its geometry. The decay rate k^2 D_s / R^2 = 20 must still come out (t = 0.05,
+    21 fluid steps, 210 sub-steps) and sum m_s stay constant. Measured: 19.937 (-0.31 %), drift 3e-16."""
+    scene, values, st = drop_2d({"Pe_s": "0.2"})
+    sim = solver(st, values["density_error_bound"])
+    dt = sim.next_dt()
+    assert sim.numerics.surfactant_substeps(dt) == 10
+    assert dt == pytest.approx(sim.numerics.dt_cfl0, rel=1e-12)  # the fluid step no longer pays for diffusion
+    history = []
+    while True:
+        history.append({"t": sim.t, **sim.measure(), **scene.columns(sim, values, sim.snapshot())})
+        if sim.t >= 0.05 - 1e-12:
+            break
+        sim.step()
+    out = scene.metrics(sim, values, history)
+    print(f"{sim.steps} steps: decay rate {out['decay_rate']:.5g} (exact {out['decay_rate_exact']:g}), rel error "
+          f"{out['decay_rate_rel_error']:.2e}, mass drift {out['surfactant_mass_rel_drift']:.1e}")
+    assert out["decay_rate_exact"] == pytest.approx(20.0)
+    assert abs(out["decay_rate_rel_error"]) < 0.02
     assert abs(out["surfactant_mass_rel_drift"]) < 1e-13
 
 

@@ -8,8 +8,11 @@
   pressure positive everywhere (tensile instability otherwise), i.e. exceed the largest expected negative
   excursion, taken as rho U^2 + dp_cap. Rest pressure = max(p0, 2 (rho U^2 + dp_cap)), so b = that - p0.
 - Time step (Monaghan 2005; Hu & Adams 2006): dt = dt_factor * min(0.25 h/(c + |v|max), 0.125 h^2/nu,
-  0.25 sqrt(rho h^3 / (2 pi alpha_max)), 0.125 h^2 / max(D_s, D_n)); the last one is the explicit surfactant
-  diffusion limit, the analogue of the viscous one.
+  0.25 sqrt(rho h^3 / (2 pi alpha_max))).
+- Surfactant sub-steps: the explicit surface-diffusion limit 0.125 h^2 / max(D_s, D_n) (the analogue of the
+  viscous one) bounds only the surfactant update, which runs ceil(dt / (dt_factor dt_surfactant)) sub-steps
+  per fluid step on that step's geometry. At very low Pe_s it is far below the fluid step (Pe_s = 0.2,
+  Re = 1: 5x below the viscous limit), and a sub-step costs a fraction of a fluid step.
 """
 from __future__ import annotations
 
@@ -47,7 +50,12 @@ class Numerics:
         """The adaptive time step for the current maximum speed (and largest surface tension)."""
         dt_cfl = 0.25 * self.h / (self.c_max + v_max)
         dt_st = self.dt_surface_tension if alpha_max is None else surface_tension_dt(self, alpha_max)
-        return self.dt_factor * min(dt_cfl, self.dt_viscous, dt_st, self.dt_surfactant)
+        return self.dt_factor * min(dt_cfl, self.dt_viscous, dt_st)
+
+    def surfactant_substeps(self, dt: float) -> int:
+        """Surfactant sub-steps for a fluid step dt: each within the explicit diffusion limit."""
+        limit = self.dt_factor * self.dt_surfactant
+        return 1 if limit == math.inf else max(1, math.ceil(dt / limit * (1.0 - 1e-12)))
 
     def as_dict(self) -> dict:
         return asdict(self)

@@ -141,7 +141,8 @@ def describe(prep: Prepared) -> str:
     n, st = prep.numerics, prep.setup
     return (f"{prep.scene.name} {prep.request.dim}D: {st.n_fluid} fluid + {st.n_wall} wall particles, "
             f"dx = {n.dx:.4g}, h = {n.h:.4g}, c = {n.c_max:.4g}, p0 = {n.p0:.4g}, b = {n.b:.4g}, "
-            f"dt limits: CFL {n.dt_cfl0:.3g}, viscous {n.dt_viscous:.3g}, surface tension {n.dt_surface_tension:.3g}")
+            f"dt limits: CFL {n.dt_cfl0:.3g}, viscous {n.dt_viscous:.3g}, surface tension {n.dt_surface_tension:.3g}"
+            + (f", surfactant sub-step {n.dt_surfactant:.3g}" if n.dt_surfactant < float("inf") else ""))
 
 
 class Runner:

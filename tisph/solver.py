@@ -155,14 +155,15 @@ class Solver:
         2. sort by cell and rebuild the neighbour lists;
         3. density (P7), pressure (P3), wall state (Adami et al. 2012);
         4. accelerations (P8, P9); colour gradient, curvature and surface force (P10) if the scene has one;
-        5. half kick v += dt/2 a; check the state.
+        5. half kick v += dt/2 a; surfactant transport (P11) in sub-steps within its diffusion limit;
+           check the state.
         """
         dt = self.next_dt()
         self._kick_drift(dt)
         self.refresh()
         self._kick(dt)
         if self.surfactant is not None:
-            self.surfactant.advance(dt)
+            self.surfactant.advance(dt, self.numerics.surfactant_substeps(dt))
         self.t += dt
         self.steps += 1
         self.flags = self._read_flags()

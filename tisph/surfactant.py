@@ -251,11 +251,19 @@ class SurfactantTerms:
             result *= 0.0
         return result
 
-    def advance(self, dt: float):
-        """m_s += dt dm_s/dt, flux-limited where a particle would pay out more than it holds."""
-        if self._limiters(dt):
-            self._limited_rate()
-        self._update(dt)
+    def advance(self, dt: float, substeps: int = 1):
+        """m_s += dt dm_s/dt in `substeps` equal sub-steps, each flux-limited where a particle would pay out
+        more than it holds. The geometry (neighbours, normals, areas A_i) stays that of this fluid step; the
+        first sub-step uses the rate refresh() computed, later ones recompute Gamma, grad Gamma and the rate."""
+        sub = dt / substeps
+        for k in range(substeps):
+            if k > 0:
+                self.concentration()
+                self.gradient()
+                self.transport()
+            if self._limiters(sub):
+                self._limited_rate()
+            self._update(sub)
 
     @ti.kernel
     def _update(self, dt: float):
