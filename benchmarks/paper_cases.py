@@ -1,11 +1,14 @@
 """The paper's qualitative findings as one measured table (issue 4; paper Figs. 2, 3, 7 and the dilution remark).
 
 Runs the presets fig2-clean, fig2-surfactant, dilution and fig7-tipstreaming (and optionally others) at one
-dimension and resolution, one process each, and tabulates per case: D and inclination (time mean over the
-last third of the run, with the spread), Gamma_max, alpha_min, fragments, surfactant-mass drift, wall time.
+dimension and resolution, one process each, or tabulates runs made before (--runs). Per case: D and
+inclination as time means over one window common to all cases (default: the last third of the shortest
+run; the drop's D(t) overshoots and settles slowly, so equal windows matter), with the spread; Gamma_max
+(particle and kernel-averaged), alpha_min, fragments, surfactant-mass drift, wall time.
 Writes benchmarks/results/paper_cases-<dim>d-res<res>.json and .md.
 
     python benchmarks/paper_cases.py --dim 2 --res 10 [--t-end T] [--cases fig2-clean,fig2-surfactant] [--jobs 2]
+    python benchmarks/paper_cases.py --runs runs/a,runs/b [--window 20,30]   # tabulate existing run folders
 """
 import argparse
 import csv
@@ -23,51 +26,78 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CASES = ("fig2-clean", "fig2-surfactant", "dilution", "fig7-tipstreaming")
 
 
-def run_case(preset, dim, res, t_end, extra, work):
+def run_case(preset, dim, res, t_end, extra, work) -> Path:
     out = Path(work) / preset
     cmd = [sys.executable, "-m", "tisph", "run", "--preset", preset, "--dim", str(dim), "--res", str(res),
            "--out", str(out), "--no-render", "--quiet"] + (["--t-end", str(t_end)] if t_end else []) + extra
     proc = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, TI_SKIP_VERSION_CHECK="ON"), capture_output=True,
                           text=True)
+    (out / "stderr.txt").parent.mkdir(parents=True, exist_ok=True)
+    (out / "stderr.txt").write_text(proc.stderr[-400:] or f"exit {proc.returncode}")
+    return out
+
+
+def load_run(out: Path) -> dict:
+    """A run folder's config, summary and diagnostics columns (None where the run wrote no summary)."""
     if not (out / "summary.json").exists():
-        return {"case": preset, "status": f"exit {proc.returncode}", "stderr": proc.stderr[-400:]}
-    summary = json.loads((out / "summary.json").read_text())
+        err = (out / "stderr.txt").read_text() if (out / "stderr.txt").exists() else "no summary.json"
+        return {"case": out.name, "status": "no summary", "stderr": err}
+    config = json.loads((out / "config.json").read_text())
     rows = list(csv.DictReader(open(out / "diagnostics.csv")))
-    t = np.array([float(r["t"]) for r in rows])
-    late = t >= 2 * t[-1] / 3
+    columns = {name: np.array([float(r[name]) for r in rows]) for name in rows[0]
+               if name in ("t", "D", "angle_deg", "n_fragments", "gamma_max", "gamma_max_smooth", "alpha_min",
+                           "surfactant_mass")}
+    return {"case": config.get("preset") or config["scene"], "dim": config["dim"], "res": config["res"],
+            "alpha0": config["derived"]["alpha"], "summary": json.loads((out / "summary.json").read_text()),
+            "columns": columns, "dir": str(out)}
 
-    def col(name):
-        return np.array([float(r[name]) for r in rows]) if name in rows[0] else None
 
-    row = {"case": preset, "status": summary["status"], "failure": summary.get("failure"), "t_end": t[-1],
-           "wall_s": summary["wall_s"], "n_fluid": summary["n_fluid"], "steps": summary["steps"],
-           "particle_steps_per_s": summary["particle_steps_per_s"]}
+def tabulate(run: dict, window) -> dict:
+    if "summary" not in run:
+        return {k: run[k] for k in ("case", "status", "stderr")}
+    summary, col = run["summary"], run["columns"]
+    t = col["t"]
+    inside = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    row = {"case": run["case"], "dir": run["dir"], "status": summary["status"], "failure": summary.get("failure"),
+           "t_end": float(t[-1]), "window": list(window), "wall_s": summary["wall_s"], "n_fluid": summary["n_fluid"],
+           "steps": summary["steps"], "particle_steps_per_s": summary["particle_steps_per_s"]}
     for name in ("D", "angle_deg"):
-        values = col(name)[late]
+        values = col[name][inside]
         row[f"{name}_mean"], row[f"{name}_spread"] = float(values.mean()), float(values.max() - values.min())
-    row["n_fragments_max"] = int(col("n_fragments").max())
-    if col("gamma_max") is not None:
-        row["gamma_max_peak"] = float(col("gamma_max").max())
-        row["gamma_max_final"] = float(col("gamma_max")[-1])
-        row["alpha_min_low"] = float(col("alpha_min").min())
-        mass = col("surfactant_mass")
+    row["n_fragments_max"] = int(col["n_fragments"].max())
+    if "gamma_max" in col:
+        row["gamma_max_peak"] = float(col["gamma_max"].max())
+        row["gamma_max_final"] = float(col["gamma_max"][-1])
+        if "gamma_max_smooth" in col:
+            row["gamma_max_smooth_peak"] = float(col["gamma_max_smooth"].max())
+        row["alpha_min_low"] = float(col["alpha_min"].min() / run["alpha0"])  # in units of alpha(Gamma0)
+        mass = col["surfactant_mass"]
         row["surfactant_mass_rel_drift"] = float(np.max(np.abs(mass / mass[0] - 1.0)))
     return row
 
 
-def markdown(rows, dim, res) -> str:
-    head = ["case", "D (late mean ± spread/2)", "angle °", "Γ_max peak", "α_min", "fragments", "Σm_s drift",
-            "wall s"]
-    lines = [f"Paper cases, {dim}D, R/dx = {res}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+def markdown(rows, title) -> str:
+    head = ["case", "D (mean ± spread/2)", "angle °", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "fragments",
+            "Σm_s drift", "wall s"]
+    lines = [title, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         if r["status"] != "ok":
             lines.append(f"| {r['case']} | {r['status']}: {r.get('failure') or r.get('stderr', '')} |")
             continue
         g = lambda k, f="{:.3g}": f.format(r[k]) if k in r else "–"  # noqa: E731
         lines.append(f"| {r['case']} | {r['D_mean']:.3f} ± {r['D_spread'] / 2:.3f} | {r['angle_deg_mean']:.1f} | "
-                     f"{g('gamma_max_peak')} | {g('alpha_min_low')} | {r['n_fragments_max']} | "
-                     f"{g('surfactant_mass_rel_drift', '{:.1e}')} | {r['wall_s']:.0f} |")
+                     f"{g('gamma_max_peak')} / {g('gamma_max_smooth_peak')} | {g('alpha_min_low')} | "
+                     f"{r['n_fragments_max']} | {g('surfactant_mass_rel_drift', '{:.1e}')} | {r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
+
+
+def parse_window(text):
+    if text is None:
+        return None
+    a, b = (float(v) for v in text.split(","))
+    if not 0 <= a < b:
+        raise SystemExit(f"--window {text}: allowed A,B with 0 <= A < B")
+    return a, b
 
 
 def main():
@@ -78,17 +108,34 @@ def main():
     ap.add_argument("--cases", default=",".join(DEFAULT_CASES))
     ap.add_argument("--set", action="append", default=[], help="extra KEY=VALUE for every case (e.g. half_y=true)")
     ap.add_argument("--jobs", type=int, default=1, help="cases run in parallel")
+    ap.add_argument("--runs", default=None, help="comma-separated run folders to tabulate instead of running")
+    ap.add_argument("--window", default=None, help="A,B: time window of the means (default: last third of the "
+                                                     "shortest run)")
+    ap.add_argument("--name", default=None, help="file stem (default paper_cases-<dim>d-res<res>)")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     args = ap.parse_args()
+    window = parse_window(args.window)
     extra = sum((["--set", s] for s in args.set), [])
-    with tempfile.TemporaryDirectory() as work, ThreadPoolExecutor(args.jobs) as pool:
-        rows = list(pool.map(lambda c: run_case(c, args.dim, args.res, args.t_end, extra, work),
-                             args.cases.split(",")))
+    with tempfile.TemporaryDirectory() as work:
+        if args.runs:
+            runs = [load_run(Path(d)) for d in args.runs.split(",")]
+        else:
+            with ThreadPoolExecutor(args.jobs) as pool:
+                dirs = list(pool.map(lambda c: run_case(c, args.dim, args.res, args.t_end, extra, work),
+                                     args.cases.split(",")))
+            runs = [load_run(d) for d in dirs]
+        done = [r for r in runs if "summary" in r]
+        if window is None and done:
+            t_min = min(r["columns"]["t"][-1] for r in done)
+            window = (2 * t_min / 3, t_min)
+        rows = [tabulate(r, window) for r in runs]
+    dim, res = (done[0]["dim"], done[0]["res"]) if done else (args.dim, args.res)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    stem = out / f"paper_cases-{args.dim}d-res{args.res}"
+    stem = out / (args.name or f"paper_cases-{dim}d-res{res}")
     stem.with_suffix(".json").write_text(json.dumps(rows, indent=2) + "\n")
-    table = markdown(rows, args.dim, args.res)
+    title = f"Paper cases, {dim}D, R/dx = {res}" + (f", means over t in [{window[0]:g}, {window[1]:g}]" if window else "")
+    table = markdown(rows, title)
     stem.with_suffix(".md").write_text(table)
     print(table)
 

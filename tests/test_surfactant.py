@@ -327,7 +327,8 @@ def test_uniform_gamma_static_drop(ti_cpu):
     clean drop (no systematic Marangoni flow). The clean run launches no surfactant kernel, the other all.
     Measured: area-weighted Gamma mean 1.013 (the lattice relaxes, total area -1.3 %, m_s fixed), std 5.1e-2,
     max-min 0.21 (a smooth low-mode pattern driven by the area noise of the spurious currents; with the
-    particles frozen it decays at ~k^2 D_s, k = 2); max speed (t > 0.25) 5.9e-2 vs 5.8e-2 clean, ratio 1.02."""
+    particles frozen it decays at ~k^2 D_s, k = 2); max speed (t > 0.25) 5.9e-2 vs 5.8e-2 clean, ratio 1.02.
+    Gamma_max: particle 1.116, kernel-averaged 1.029 (the band-edge spikes averaged out)."""
     _, _, st = drop_2d(dict(Pe_s=10.0, amplitude=0.0))
     st.surfactant = paper_isotherm(st)
     sim, speed_s = _rest_run(st, 200)
@@ -353,6 +354,19 @@ def test_uniform_gamma_static_drop(ti_cpu):
     assert abs(mean - 1.0) < 0.025
     assert std < 0.08 and spread < 0.35
     assert 0.8 < ratio < 1.25
+    print(f"Gamma_max particle {end['gamma_max']:.4f}, kernel-averaged {end['gamma_max_smooth']:.4f}")
+    assert end["gamma_max_smooth"] < end["gamma_max"] and end["gamma_max_smooth"] - mean < 0.5 * (g.max() - mean)
+
+
+def test_smoothed_gamma_max_on_a_pattern(ti_cpu):
+    """Gamma = 1 + 0.5 cos(2 theta) as seeded (m_s = Gamma A): the kernel-averaged maximum recovers the
+    pattern's peak 1.5 (averaging over the support 3h = 0.3 R lowers it by a few per cent at most) and never
+    exceeds the largest particle value."""
+    _, _, st = drop_2d({"amplitude": "0.5"})
+    sim = solver(st)
+    out = sim.measure()
+    print(f"pattern peak 1.5: particle Gamma_max {out['gamma_max']:.4f}, kernel-averaged {out['gamma_max_smooth']:.4f}")
+    assert 1.45 < out["gamma_max_smooth"] <= out["gamma_max"] + 1e-12
 
 
 # ---- 6. Marangoni direction ------------------------------------------------------------------------

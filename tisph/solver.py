@@ -264,6 +264,7 @@ class Solver:
                "density_error_max": float(st.density_error), "momentum": np.array(st.momentum.to_numpy())}
         if self.surfactant is not None:
             out.update(self.surfactant.measure())
+            out["gamma_max_smooth"] = float(self.surfactant.smoothed_max())
         return out
 
     def state(self) -> dict:

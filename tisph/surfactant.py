@@ -25,6 +25,8 @@
 - Isotherms (P14): linear alpha = alpha_hat (1 - beta Gamma), clipped at 0; Langmuir
   alpha = alpha_hat [1 + E ln(1 - Gamma/Gamma_inf)], clipped at 0, Gamma guarded below Gamma_inf.
 - Marangoni (P10): grad_s alpha = alpha'(Gamma) (I - n n) grad Gamma.
+- Diagnostics: Gamma_max/min over particles, and `gamma_max_smooth`, the maximum of the kernel-averaged
+  concentration sum m_s W / sum A W, which band-edge particles with a tiny A_i cannot spike.
 """
 from dataclasses import dataclass
 
@@ -289,6 +291,26 @@ class SurfactantTerms:
                     self.totals[None].stranded += self.mass[i]
         t = self.totals[None]
         return ti.Vector([t.mass, t.stranded, t.gamma_max, t.gamma_min, t.alpha_min], ti.f64)
+
+    @ti.kernel
+    def smoothed_max(self) -> ti.f64:
+        """max over interface particles of the kernel-averaged concentration sum_j m_s,j W_ij / sum_j A_j W_ij
+        (j over the interface neighbours and i itself): Gamma_max without the spikes of single band-edge
+        particles whose small A_i makes m_s/A_i noisy. A diagnostic only, never used by the dynamics."""
+        s, nb, it = self.s, self.s.grid, self.s.interface
+        w0, result = s.kernel.w(0.0), -1e30
+        for m in range(it.n_members[None]):
+            i = it.members[m]
+            mass, area = w0 * self.mass[i], w0 * it.area[i]
+            for k in range(nb.count[i]):
+                j, img, r = nb.pair(i, k)
+                if it.has_normal[j]:
+                    w = s.kernel.w(r.norm())
+                    mass += w * self.mass[j]
+                    area += w * it.area[j]
+            if area > self.area_floor:
+                ti.atomic_max(result, mass / area)
+        return result
 
     def measure(self) -> dict:
         values = self._measure()

@@ -68,5 +68,5 @@ class ShearDrop(Scene):
         out = {k: last[k] for k in ("D", "angle_deg", "D_iface", "n_fragments", "largest_fraction") if k in last}
         if "surfactant_mass" in last:
             out["surfactant_mass_rel_drift"] = last["surfactant_mass"] / history[0]["surfactant_mass"] - 1.0
-            out["gamma_max"] = last["gamma_max"]
+            out["gamma_max"], out["gamma_max_smooth"] = last["gamma_max"], last["gamma_max_smooth"]
         return out
