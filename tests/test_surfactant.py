@@ -361,12 +361,16 @@ def test_uniform_gamma_static_drop(ti_cpu):
 def test_smoothed_gamma_max_on_a_pattern(ti_cpu):
     """Gamma = 1 + 0.5 cos(2 theta) as seeded (m_s = Gamma A): the kernel-averaged maximum recovers the
     pattern's peak 1.5 (averaging over the support 3h = 0.3 R lowers it by a few per cent at most) and never
-    exceeds the largest particle value."""
+    exceeds the largest particle value; sum A is the circle's length and sum m_s / sum A the mean Gamma0.
+    Measured: particle 1.4981, kernel-averaged 1.4938; length +1.0 %, mean 1.0000."""
     _, _, st = drop_2d({"amplitude": "0.5"})
     sim = solver(st)
     out = sim.measure()
     print(f"pattern peak 1.5: particle Gamma_max {out['gamma_max']:.4f}, kernel-averaged {out['gamma_max_smooth']:.4f}")
     assert 1.45 < out["gamma_max_smooth"] <= out["gamma_max"] + 1e-12
+    print(f"interface length {out['interface_area']:.4f} (2 pi R = {2 * np.pi:.4f}), mean Gamma {out['gamma_mean']:.4f}")
+    assert out["interface_area"] == pytest.approx(2 * np.pi, rel=0.03)  # sum |grad c| V: the unit colour jump
+    assert out["gamma_mean"] == pytest.approx(1.0, abs=0.01)  # the cos pattern averages out
 
 
 # ---- 6. Marangoni direction ------------------------------------------------------------------------

@@ -25,7 +25,8 @@
 - Isotherms (P14): linear alpha = alpha_hat (1 - beta Gamma), clipped at 0; Langmuir
   alpha = alpha_hat [1 + E ln(1 - Gamma/Gamma_inf)], clipped at 0, Gamma guarded below Gamma_inf.
 - Marangoni (P10): grad_s alpha = alpha'(Gamma) (I - n n) grad Gamma.
-- Diagnostics: Gamma_max/min over particles, and `gamma_max_smooth`, the maximum of the kernel-averaged
+- Diagnostics: Gamma_max/min over particles, `interface_area` = sum A_i and `gamma_mean` = sum m_s / sum A
+  (the surface-dilution measure), and `gamma_max_smooth`, the maximum of the kernel-averaged
   concentration sum m_s W / sum A W, which band-edge particles with a tiny A_i cannot spike.
 """
 from dataclasses import dataclass
@@ -84,7 +85,7 @@ class SurfactantTerms:
         self.coef = ti.Struct.field({"D_s": real, "D_n": real, "alpha_hat": real, "beta": real, "E": real,
                                      "gamma_inf": real}, shape=())
         self.totals = ti.Struct.field({"mass": real, "stranded": real, "gamma_max": real, "gamma_min": real,
-                                       "alpha_min": real}, shape=())
+                                       "alpha_min": real, "area": real}, shape=())
         self.area_floor = AREA_FLOOR * sim.setup.dx ** (d - 1)
         self.set_coefficients(model)
 
@@ -275,22 +276,24 @@ class SurfactantTerms:
             self.mass[i] += dt * self.rate[i]
 
     @ti.kernel
-    def _measure(self) -> ti.types.vector(5, ti.f64):
-        """(sum m_s, stranded m_s, Gamma_max, Gamma_min, alpha_min) returned in one launch."""
+    def _measure(self) -> ti.types.vector(6, ti.f64):
+        """(sum m_s, stranded m_s, Gamma_max, Gamma_min, alpha_min, sum A) returned in one launch. sum A over
+        the band is the interface length (2D) or area (3D): |grad c| integrates to the unit colour jump."""
         s, it = self.s, self.s.interface
-        self.totals[None].mass, self.totals[None].stranded = 0.0, 0.0
+        self.totals[None].mass, self.totals[None].stranded, self.totals[None].area = 0.0, 0.0, 0.0
         self.totals[None].gamma_max, self.totals[None].gamma_min, self.totals[None].alpha_min = -1e30, 1e30, 1e30
         for i in range(s.n):
             if s.kind[i] == FLUID:
                 self.totals[None].mass += self.mass[i]
                 if it.has_normal[i]:
+                    self.totals[None].area += it.area[i]
                     ti.atomic_max(self.totals[None].gamma_max, self.gamma[i])
                     ti.atomic_min(self.totals[None].gamma_min, self.gamma[i])
                     ti.atomic_min(self.totals[None].alpha_min, self.alpha[i])
                 elif self.mass[i] != 0.0:
                     self.totals[None].stranded += self.mass[i]
         t = self.totals[None]
-        return ti.Vector([t.mass, t.stranded, t.gamma_max, t.gamma_min, t.alpha_min], ti.f64)
+        return ti.Vector([t.mass, t.stranded, t.gamma_max, t.gamma_min, t.alpha_min, t.area], ti.f64)
 
     @ti.kernel
     def smoothed_max(self) -> ti.f64:
@@ -313,9 +316,12 @@ class SurfactantTerms:
         return result
 
     def measure(self) -> dict:
+        """Totals, extremes, and the mean concentration sum m_s / sum A (surface dilution lowers it)."""
         values = self._measure()
-        names = ("surfactant_mass", "surfactant_stranded", "gamma_max", "gamma_min", "alpha_min")
-        return {name: float(v) for name, v in zip(names, values)}
+        names = ("surfactant_mass", "surfactant_stranded", "gamma_max", "gamma_min", "alpha_min", "interface_area")
+        out = {name: float(v) for name, v in zip(names, values)}
+        out["gamma_mean"] = out["surfactant_mass"] / out["interface_area"] if out["interface_area"] > 0 else 0.0
+        return out
 
     def refresh(self):
         """After the colour gradient: hand over, Gamma and alpha, grad Gamma, transport rate."""
