@@ -4,7 +4,7 @@ Runs the presets fig2-clean, fig2-surfactant, dilution and fig7-tipstreaming (an
 dimension and resolution, one process each, or tabulates runs made before (--runs). Per case: D and
 inclination as time means over one window common to all cases (default: the last third of the shortest
 run; the drop's D(t) overshoots and settles slowly, so equal windows matter), with the spread; Gamma_max
-(particle and kernel-averaged), alpha_min, fragments, surfactant-mass drift, wall time.
+(particle and kernel-averaged), alpha_min, the mean concentration sum m_s / sum A (dilution), fragments, surfactant-mass drift, wall time.
 Writes benchmarks/results/paper_cases-<dim>d-res<res>.json and .md.
 
     python benchmarks/paper_cases.py --dim 2 --res 10 [--t-end T] [--cases fig2-clean,fig2-surfactant] [--jobs 2]
@@ -46,7 +46,7 @@ def load_run(out: Path) -> dict:
     rows = list(csv.DictReader(open(out / "diagnostics.csv")))
     columns = {name: np.array([float(r[name]) for r in rows]) for name in rows[0]
                if name in ("t", "D", "angle_deg", "n_fragments", "gamma_max", "gamma_max_smooth", "alpha_min",
-                           "surfactant_mass")}
+                           "surfactant_mass", "gamma_mean", "interface_area")}
     return {"case": config.get("preset") or config["scene"], "dim": config["dim"], "res": config["res"],
             "alpha0": config["derived"]["alpha"], "summary": json.loads((out / "summary.json").read_text()),
             "columns": columns, "dir": str(out)}
@@ -71,13 +71,16 @@ def tabulate(run: dict, window) -> dict:
         if "gamma_max_smooth" in col:
             row["gamma_max_smooth_peak"] = float(col["gamma_max_smooth"].max())
         row["alpha_min_low"] = float(col["alpha_min"].min() / run["alpha0"])  # in units of alpha(Gamma0)
+        if "gamma_mean" in col:  # surface dilution: sum m_s / sum A in the window, and the area stretch
+            row["gamma_mean"] = float(col["gamma_mean"][inside].mean())
+            row["area_stretch"] = float(col["interface_area"][inside].mean() / col["interface_area"][0])
         mass = col["surfactant_mass"]
         row["surfactant_mass_rel_drift"] = float(np.max(np.abs(mass / mass[0] - 1.0)))
     return row
 
 
 def markdown(rows, title) -> str:
-    head = ["case", "D (mean ± spread/2)", "angle °", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "fragments",
+    head = ["case", "D (mean ± spread/2)", "angle °", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "mean Γ / Γ0", "fragments",
             "Σm_s drift", "wall s"]
     lines = [title, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -86,7 +89,7 @@ def markdown(rows, title) -> str:
             continue
         g = lambda k, f="{:.3g}": f.format(r[k]) if k in r else "–"  # noqa: E731
         lines.append(f"| {r['case']} | {r['D_mean']:.3f} ± {r['D_spread'] / 2:.3f} | {r['angle_deg_mean']:.1f} | "
-                     f"{g('gamma_max_peak')} / {g('gamma_max_smooth_peak')} | {g('alpha_min_low')} | "
+                     f"{g('gamma_max_peak')} / {g('gamma_max_smooth_peak')} | {g('alpha_min_low')} | {g('gamma_mean')} | "
                      f"{r['n_fragments_max']} | {g('surfactant_mass_rel_drift', '{:.1e}')} | {r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
 
