@@ -151,7 +151,7 @@ class Runner:
     def __init__(self, prep: Prepared, resumed: tuple | None = None):
         self.prep, self.req, self.resumed = prep, prep.request, resumed
         self.csv = io.DiagnosticsCSV(prep.out / "diagnostics.csv")
-        self.history, self.last_good, self.sim = [], None, None
+        self.history, self.last_good, self.sim, self.backend = [], None, None, None
         self.frames = FrameWriter.for_run(prep)
         self.schedule = checkpoint.Schedule(self.req.checkpoint_every, self.req.checkpoint_seconds)
         self.next_out, self.dt = self.req.output_interval, 0.0
@@ -171,7 +171,7 @@ class Runner:
 
     def start(self):
         req, prep = self.req, self.prep
-        init_taichi(req.arch, req.precision)
+        self.backend = init_taichi(req.arch, req.precision)
         self.sim = Solver(prep.setup, prep.numerics, prep.values["density_error_bound"], prep.values["curvature"])
         self.live = LiveParameters(prep.scene, prep.values, req.dim, req.res, self.sim)
         self.window = self.open_window() if req.gui else None
@@ -314,7 +314,7 @@ class Runner:
                "step_wall_s": tm["step_wall_s"],
                "particle_steps_per_s": st.n_fluid * tm["timed_steps"] / tm["step_wall_s"]
                if tm["step_wall_s"] > 0 else None,
-               "status": status, "arch": self.req.arch, "precision": self.req.precision}
+               "status": status, "arch": self.req.arch, "backend": self.backend, "precision": self.req.precision}
         if tm["sessions"] > 1:
             out["sessions"] = tm["sessions"]
         if self.live.log:

@@ -29,11 +29,13 @@ GAMMA_TOLERANCE = 0.05  # Gamma_min below -5 % of Gamma_max is a failure; partic
 # at m_s = 0 and the explicit pair divergence (P11) undershoots them by up to ~0.5 % of Gamma0 for a few steps
 
 
-def init_taichi(arch: str = "cpu", precision: str = "f64", **kwargs):
-    """ti.init with an explicit backend (never ti.gpu: it can segfault on machines without one)."""
+def init_taichi(arch: str = "cpu", precision: str = "f64", **kwargs) -> str:
+    """ti.init with an explicit backend (never ti.gpu: it can segfault on machines without one). Returns the
+    backend Taichi actually started (e.g. 'x64' when 'cuda' fell back to the CPU)."""
     os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
     real = {"f32": ti.f32, "f64": ti.f64}[precision]
     ti.init(arch=getattr(ti, arch), default_fp=real, default_ip=ti.i32, log_level=ti.WARN, **kwargs)
+    return ti.lang.impl.current_cfg().arch.name
 
 
 class NumericalFailure(RuntimeError):
