@@ -231,6 +231,35 @@ def test_diffusion_in_substeps(ti_cpu):
     assert abs(out["surfactant_mass_rel_drift"]) < 1e-13
 
 
+def _band_slope(sim):
+    """Area-weighted slope d Gamma / d r across the interface band of the drop at rest (R = 1)."""
+    snap = sim.snapshot()
+    rim = (snap["kind"] == FLUID) & (snap["has_normal"] == 1)
+    r, g, w = np.linalg.norm(snap["x"][rim], axis=1), snap["gamma"][rim], snap["area"][rim]
+    dr = r - np.average(r, weights=w)
+    return np.average((g - np.average(g, weights=w)) * dr, weights=w) / np.average(dr * dr, weights=w)
+
+
+def test_normal_diffusion_smooths_across_the_band(ti_cpu):
+    """The D_n term (P11's normal part) acts across the interface band only. Seeded Gamma = 1 + 0.3 (r - R)/dx,
+    uniform along the interface, 100 steps (t = 0.25, Pe_s = 1): with D_n = D_s the across-band slope decays
+    (measured: to 0.015 of its start; the band is ~4 dx wide, so its lowest mode decays at ~D_n (pi/0.4)^2),
+    with D_n = 0 it stays (1.008). Sum m_s is conserved either way."""
+    remaining = {}
+    for ratio in (0.0, 1.0):
+        _, _, st = drop_2d({"D_n_ratio": str(ratio), "amplitude": "0"})
+        r = np.linalg.norm(st.x, axis=1)
+        st.gamma_init = 1.0 + 0.3 * (r - 1.0) / st.dx
+        sim = solver(st)
+        start, m0 = _band_slope(sim), sim.measure()["surfactant_mass"]
+        for _ in range(100):
+            sim.step()
+        remaining[ratio] = _band_slope(sim) / start
+        assert abs(sim.measure()["surfactant_mass"] / m0 - 1.0) < 1e-13
+    print(f"across-band slope left after t = {sim.t:.3g}: D_n = 0: {remaining[0.0]:.3f}, D_n = D_s: {remaining[1.0]:.3f}")
+    assert remaining[1.0] < 0.4 and remaining[0.0] > 0.7
+
+
 # ---- 3. isotherms ----------------------------------------------------------------------------------
 LINEAR = SurfactantModel(gamma0=1.0, diffusivity=0.1, normal_diffusivity=0.1, alpha_hat=1.5, beta=1.0 / 3.0)
 LANGMUIR = SurfactantModel(gamma0=1.0, diffusivity=0.1, normal_diffusivity=0.1, isotherm="langmuir",

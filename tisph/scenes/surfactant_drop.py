@@ -50,13 +50,13 @@ class SurfactantDiffusion(DropAtRest):
         return (k * k if dim == 2 else k * (k + 1)) / values["Pe_s"]
 
     def columns(self, sim, values, snap):
-        """Area-weighted least-squares amplitude of the mode on all interface particles."""
+        """Area-weighted least-squares fit mode_mean + mode_amplitude * mode on all interface particles."""
         rim = (snap["kind"] == FLUID) & (snap["has_normal"] == 1)
         f = mode_shape(snap["x"][rim], values["mode"])
         w = snap["area"][rim]
         basis = np.stack([np.ones_like(f), f], axis=1) * np.sqrt(w)[:, None]
         coef = np.linalg.lstsq(basis, snap["gamma"][rim] * np.sqrt(w), rcond=None)[0]
-        return {"mode_amplitude": float(coef[1]), "gamma_mean": float(coef[0])}
+        return {"mode_amplitude": float(coef[1]), "mode_mean": float(coef[0])}
 
     def metrics(self, sim, values, history):
         t = np.array([h["t"] for h in history])[1:]
