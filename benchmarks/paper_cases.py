@@ -5,7 +5,8 @@ dimension and resolution, one process each, or tabulates runs made before (--run
 inclination as time means over one window common to all cases (default: the last third of the shortest
 run; the drop's D(t) overshoots and settles slowly, so equal windows matter), with the spread; Gamma_max
 (particle and kernel-averaged), alpha_min, the mean concentration sum m_s / sum A (dilution), fragments, surfactant-mass drift, wall time.
-Writes benchmarks/results/paper_cases-<dim>d-res<res>.json and .md.
+Writes benchmarks/results/paper_cases-<dim>d-res<res>.json, .md and .png (D(t) of every case, and the
+surfactant's mean and kernel-averaged maximum concentration against t, the window shaded).
 
     python benchmarks/paper_cases.py --dim 2 --res 10 [--t-end T] [--cases fig2-clean,fig2-surfactant] [--jobs 2]
     python benchmarks/paper_cases.py --runs runs/a,runs/b [--window 20,30]   # tabulate existing run folders
@@ -94,6 +95,35 @@ def markdown(rows, title) -> str:
     return "\n".join(lines) + "\n"
 
 
+def plot(runs, window, title, path: Path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_d, ax_g) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110)
+    for run in (r for r in runs if "summary" in r):
+        col = run["columns"]
+        line, = ax_d.plot(col["t"], col["D"], lw=1.2, label=run["case"])
+        for name, style in (("gamma_mean", "-"), ("gamma_max_smooth", ":")):
+            if name in col:
+                ax_g.plot(col["t"], col[name], style, color=line.get_color(), lw=1.2,
+                          label=f"{run['case']}: {'mean' if name == 'gamma_mean' else 'max (kernel avg.)'}")
+    for ax in (ax_d, ax_g):
+        ax.axvspan(*window, color="0.9", zorder=0)
+        ax.set_xlabel("t G")
+        ax.grid(alpha=0.3)
+    ax_d.set_ylabel("D = (L - B)/(L + B)")
+    ax_g.set_ylabel("Γ / Γ0")
+    ax_d.legend(fontsize=8)
+    if ax_g.lines:
+        ax_g.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def parse_window(text):
     if text is None:
         return None
@@ -140,6 +170,8 @@ def main():
     title = f"Paper cases, {dim}D, R/dx = {res}" + (f", means over t in [{window[0]:g}, {window[1]:g}]" if window else "")
     table = markdown(rows, title)
     stem.with_suffix(".md").write_text(table)
+    if done:
+        plot(runs, window, title, stem.with_suffix(".png"))
     print(table)
 
 
