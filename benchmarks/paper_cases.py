@@ -2,7 +2,7 @@
 
 Runs the presets fig2-clean, fig2-surfactant, dilution and fig7-tipstreaming (and optionally others) at one
 dimension and resolution, one process each, or tabulates runs made before (--runs). Per case: D and
-inclination as time means over one window common to all cases (default: the last third of the shortest
+inclination as time means over one window common to all cases, with a block standard error (default: the last third of the shortest
 run; the drop's D(t) overshoots and settles slowly, so equal windows matter), with the spread; Gamma_max
 (particle and kernel-averaged), alpha_min, the mean concentration sum m_s / sum A (dilution), fragments, surfactant-mass drift, wall time.
 Writes benchmarks/results/paper_cases-<dim>d-res<res>.json, .md and .png (D(t) of every case, and the
@@ -25,6 +25,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CASES = ("fig2-clean", "fig2-surfactant", "dilution", "fig7-tipstreaming")
+BLOCKS = 5  # blocks for the standard error of the window means
 
 
 def run_case(preset, dim, res, t_end, extra, work) -> Path:
@@ -53,6 +54,13 @@ def load_run(out: Path) -> dict:
             "columns": columns, "dir": str(out)}
 
 
+def block_error(values, blocks=BLOCKS) -> float:
+    """Standard error of a time mean from the scatter of `blocks` consecutive block means (the samples of D(t)
+    are correlated over about one time unit, so the plain sample error would be too small)."""
+    means = np.array([b.mean() for b in np.array_split(values, blocks)])
+    return float(means.std(ddof=1) / np.sqrt(blocks))
+
+
 def tabulate(run: dict, window) -> dict:
     if "summary" not in run:
         return {k: run[k] for k in ("case", "status", "stderr")}
@@ -65,6 +73,7 @@ def tabulate(run: dict, window) -> dict:
     for name in ("D", "angle_deg"):
         values = col[name][inside]
         row[f"{name}_mean"], row[f"{name}_spread"] = float(values.mean()), float(values.max() - values.min())
+        row[f"{name}_sem"] = block_error(values)
     row["n_fragments_max"] = int(col["n_fragments"].max())
     if "gamma_max" in col:
         row["gamma_max_peak"] = float(col["gamma_max"].max())
@@ -81,7 +90,7 @@ def tabulate(run: dict, window) -> dict:
 
 
 def markdown(rows, title) -> str:
-    head = ["case", "D (mean ± spread/2)", "angle °", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "mean Γ / Γ0", "fragments",
+    head = ["case", "D (mean ± s.e.; spread/2)", "angle ° (± s.e.)", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "mean Γ / Γ0", "fragments",
             "Σm_s drift", "wall s"]
     lines = [title, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -89,7 +98,8 @@ def markdown(rows, title) -> str:
             lines.append(f"| {r['case']} | {r['status']}: {r.get('failure') or r.get('stderr', '')} |")
             continue
         g = lambda k, f="{:.3g}": f.format(r[k]) if k in r else "–"  # noqa: E731
-        lines.append(f"| {r['case']} | {r['D_mean']:.3f} ± {r['D_spread'] / 2:.3f} | {r['angle_deg_mean']:.1f} | "
+        lines.append(f"| {r['case']} | {r['D_mean']:.3f} ± {r['D_sem']:.3f}; {r['D_spread'] / 2:.3f} | "
+                     f"{r['angle_deg_mean']:.1f} ± {r['angle_deg_sem']:.1f} | "
                      f"{g('gamma_max_peak')} / {g('gamma_max_smooth_peak')} | {g('alpha_min_low')} | {g('gamma_mean')} | "
                      f"{r['n_fragments_max']} | {g('surfactant_mass_rel_drift', '{:.1e}')} | {r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
