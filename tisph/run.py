@@ -76,7 +76,8 @@ class Prepared:
 def prepare(req: RunRequest) -> Prepared:
     """Check and resolve a request without touching the disk; raises InputError on bad input."""
     if req.preset is not None:
-        req.scene, req.overrides, req.t_end = apply_preset(req.preset, req.scene, req.overrides, req.t_end)
+        req.scene, req.overrides, req.t_end = apply_preset(req.preset, req.scene, req.overrides, req.t_end,
+                                                           req.dim)
     if req.scene not in SCENES:
         raise InputError(f"unknown scene '{req.scene}': choose one of {', '.join(SCENES)}")
     scene = SCENES[req.scene]
