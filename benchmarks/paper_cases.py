@@ -1,10 +1,12 @@
 """The paper's qualitative findings as one measured table (issue 4; paper Figs. 2, 3, 7 and the dilution remark).
 
 Runs the presets fig2-clean, fig2-surfactant, dilution and fig7-tipstreaming (and optionally others) at one
-dimension and resolution, one process each, or tabulates runs made before (--runs). Per case: D and
-inclination as time means over one window common to all cases, with a block standard error (default: the last third of the shortest
-run; the drop's D(t) overshoots and settles slowly, so equal windows matter), with the spread; Gamma_max
-(particle and kernel-averaged), alpha_min, the mean concentration sum m_s / sum A (dilution), fragments, surfactant-mass drift, wall time.
+dimension and resolution, one process each, or tabulates runs made before (--runs; a run whose parameters
+differ from its preset's is labelled with them). Per case: D and inclination as time means over one window
+common to all cases (default: the last third of the shortest run; the drop's D(t) overshoots and settles
+slowly, so equal windows matter), with a block standard error and the spread; Gamma_max (particle and
+kernel-averaged), alpha_min, the mean concentration sum m_s / sum A (dilution) and the tip concentration
+(the kernel-averaged maximum), both as means over the window, fragments, surfactant-mass drift, wall time.
 Writes benchmarks/results/paper_cases-<dim>d-res<res>.json, .md and .png (D(t) of every case, and the
 surfactant's mean and kernel-averaged maximum concentration against t, the window shaded).
 
@@ -39,6 +41,20 @@ def run_case(preset, dim, res, t_end, extra, work) -> Path:
     return out
 
 
+def label(config: dict) -> str:
+    """The preset's name, followed by the parameters in which the run differs from that preset."""
+    from tisph.presets import PRESETS
+    from tisph.scenes import SCENES
+
+    name = config.get("preset")
+    if name not in PRESETS:
+        return config["scene"]
+    base = SCENES[config["scene"]].resolve({k: str(v) for k, v in PRESETS[name].overrides.items()})
+    changed = [f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in config["parameters"].items()
+               if base.get(k) != v]
+    return " ".join([name, *changed])
+
+
 def load_run(out: Path) -> dict:
     """A run folder's config, summary and diagnostics columns (None where the run wrote no summary)."""
     if not (out / "summary.json").exists():
@@ -49,7 +65,7 @@ def load_run(out: Path) -> dict:
     columns = {name: np.array([float(r[name]) for r in rows]) for name in rows[0]
                if name in ("t", "D", "angle_deg", "n_fragments", "gamma_max", "gamma_max_smooth", "alpha_min",
                            "surfactant_mass", "gamma_mean", "interface_area")}
-    return {"case": config.get("preset") or config["scene"], "dim": config["dim"], "res": config["res"],
+    return {"case": label(config), "dim": config["dim"], "res": config["res"],
             "alpha0": config["derived"]["alpha"], "summary": json.loads((out / "summary.json").read_text()),
             "columns": columns, "dir": str(out)}
 
@@ -67,6 +83,9 @@ def tabulate(run: dict, window) -> dict:
     summary, col = run["summary"], run["columns"]
     t = col["t"]
     inside = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    if inside.sum() < 2 * BLOCKS:
+        raise SystemExit(f"window [{window[0]:g}, {window[1]:g}]: run {run['dir']} has {inside.sum()} rows in it "
+                         f"(t ends at {t[-1]:g}); choose a window that every run covers")
     row = {"case": run["case"], "dir": run["dir"], "status": summary["status"], "failure": summary.get("failure"),
            "t_end": float(t[-1]), "window": list(window), "wall_s": summary["wall_s"], "n_fluid": summary["n_fluid"],
            "steps": summary["steps"], "particle_steps_per_s": summary["particle_steps_per_s"]}
@@ -78,8 +97,9 @@ def tabulate(run: dict, window) -> dict:
     if "gamma_max" in col:
         row["gamma_max_peak"] = float(col["gamma_max"].max())
         row["gamma_max_final"] = float(col["gamma_max"][-1])
-        if "gamma_max_smooth" in col:
+        if "gamma_max_smooth" in col:  # the tip concentration: its peak, and its mean in the window
             row["gamma_max_smooth_peak"] = float(col["gamma_max_smooth"].max())
+            row["gamma_tip"] = float(col["gamma_max_smooth"][inside].mean())
         row["alpha_min_low"] = float(col["alpha_min"].min() / run["alpha0"])  # in units of alpha(Gamma0)
         if "gamma_mean" in col:  # surface dilution: sum m_s / sum A in the window, and the area stretch
             row["gamma_mean"] = float(col["gamma_mean"][inside].mean())
@@ -90,7 +110,7 @@ def tabulate(run: dict, window) -> dict:
 
 
 def markdown(rows, title) -> str:
-    head = ["case", "D (mean ± s.e.; spread/2)", "angle ° (± s.e.)", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "mean Γ / Γ0", "fragments",
+    head = ["case", "D (mean ± s.e.; spread/2)", "angle ° (± s.e.)", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "mean Γ / Γ0", "tip Γ / Γ0", "fragments",
             "Σm_s drift", "wall s"]
     lines = [title, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -100,7 +120,7 @@ def markdown(rows, title) -> str:
         g = lambda k, f="{:.3g}": f.format(r[k]) if k in r else "–"  # noqa: E731
         lines.append(f"| {r['case']} | {r['D_mean']:.3f} ± {r['D_sem']:.3f}; {r['D_spread'] / 2:.3f} | "
                      f"{r['angle_deg_mean']:.1f} ± {r['angle_deg_sem']:.1f} | "
-                     f"{g('gamma_max_peak')} / {g('gamma_max_smooth_peak')} | {g('alpha_min_low')} | {g('gamma_mean')} | "
+                     f"{g('gamma_max_peak')} / {g('gamma_max_smooth_peak')} | {g('alpha_min_low')} | {g('gamma_mean')} | {g('gamma_tip')} | "
                      f"{r['n_fragments_max']} | {g('surfactant_mass_rel_drift', '{:.1e}')} | {r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
 
