@@ -6,7 +6,8 @@ differ from its preset's is labelled with them). Per case: D and inclination as 
 common to all cases (default: the last third of the shortest run; the drop's D(t) overshoots and settles
 slowly, so equal windows matter), with a block standard error and the spread; Gamma_max (particle and
 kernel-averaged), alpha_min, the mean concentration sum m_s / sum A (dilution) and the tip concentration
-(the kernel-averaged maximum), both as means over the window, fragments, surfactant-mass drift, wall time.
+(the kernel-averaged maximum), both as means over the window, fragments with the largest shares of
+the drop volume and of the surfactant mass that left the main drop, surfactant-mass drift, wall time.
 Writes benchmarks/results/paper_cases-<dim>d-res<res>.json, .md and .png (D(t) of every case, and the
 surfactant's mean and kernel-averaged maximum concentration against t, the window shaded).
 
@@ -64,7 +65,8 @@ def load_run(out: Path) -> dict:
     rows = list(csv.DictReader(open(out / "diagnostics.csv")))
     columns = {name: np.array([float(r[name]) for r in rows]) for name in rows[0]
                if name in ("t", "D", "angle_deg", "n_fragments", "gamma_max", "gamma_max_smooth", "alpha_min",
-                           "surfactant_mass", "gamma_mean", "interface_area")}
+                           "surfactant_mass", "gamma_mean", "interface_area", "surfactant_shed",
+                           "largest_fraction")}
     return {"case": label(config), "dim": config["dim"], "res": config["res"],
             "alpha0": config["derived"]["alpha"], "summary": json.loads((out / "summary.json").read_text()),
             "columns": columns, "dir": str(out)}
@@ -94,6 +96,9 @@ def tabulate(run: dict, window) -> dict:
         row[f"{name}_mean"], row[f"{name}_spread"] = float(values.mean()), float(values.max() - values.min())
         row[f"{name}_sem"] = block_error(values)
     row["n_fragments_max"] = int(col["n_fragments"].max())
+    row["volume_shed_max"] = float(1.0 - col["largest_fraction"].min())
+    if "surfactant_shed" in col:  # tip streaming: the share of m_s that left with the small fragments
+        row["surfactant_shed_max"] = float(col["surfactant_shed"].max())
     if "gamma_max" in col:
         row["gamma_max_peak"] = float(col["gamma_max"].max())
         row["gamma_max_final"] = float(col["gamma_max"][-1])
@@ -110,7 +115,7 @@ def tabulate(run: dict, window) -> dict:
 
 
 def markdown(rows, title) -> str:
-    head = ["case", "D (mean ± s.e.; spread/2)", "angle ° (± s.e.)", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "mean Γ / Γ0", "tip Γ / Γ0", "fragments",
+    head = ["case", "D (mean ± s.e.; spread/2)", "angle ° (± s.e.)", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "mean Γ / Γ0", "tip Γ / Γ0", "fragments (volume / m_s shed)",
             "Σm_s drift", "wall s"]
     lines = [title, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -121,7 +126,8 @@ def markdown(rows, title) -> str:
         lines.append(f"| {r['case']} | {r['D_mean']:.3f} ± {r['D_sem']:.3f}; {r['D_spread'] / 2:.3f} | "
                      f"{r['angle_deg_mean']:.1f} ± {r['angle_deg_sem']:.1f} | "
                      f"{g('gamma_max_peak')} / {g('gamma_max_smooth_peak')} | {g('alpha_min_low')} | {g('gamma_mean')} | {g('gamma_tip')} | "
-                     f"{r['n_fragments_max']} | {g('surfactant_mass_rel_drift', '{:.1e}')} | {r['wall_s']:.0f} |")
+                     f"{r['n_fragments_max']} ({r['volume_shed_max']:.3f} / {g('surfactant_shed_max')}) | "
+                     f"{g('surfactant_mass_rel_drift', '{:.1e}')} | {r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
 
 

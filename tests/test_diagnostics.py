@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tisph.diagnostics import (decay_rate, deformation, drop_centroid, fragments, interface_deformation,
-                               oscillation_frequency, signed_elongation)
+                               oscillation_frequency, shed_fraction, signed_elongation)
 
 A, B, C = 1.3, 0.8, 0.9
 D_EXACT = (A - B) / (A + B)
@@ -218,6 +218,35 @@ def test_fragments_across_periodic_boundary():
     thread = np.c_[np.arange(0, L, DX) + DX / 2, np.full(int(round(L / DX)), 0.5)]
     both = np.vstack([thread, disc(0.2, DX, (1.0, -0.5))])
     assert fragments(both, None, LINK, period_x=L)["n_fragments"] == 2
+
+
+def ring(r_in, r_out, dx, centre):
+    """Lattice points in an annulus: a stand-in for the interface band around a disc."""
+    p = lattice(int(np.ceil(2 * r_out / dx)) + 2, dx, 2)
+    r = np.hypot(p[:, 0], p[:, 1])
+    return p[(r >= r_in) & (r < r_out)] + np.asarray(centre)
+
+
+def test_shed_fraction_follows_the_nearest_fragment():
+    """A main drop and a satellite, each wrapped in a band of surfactant carriers (both phases: the band
+    reaches inside and outside): the shed share is exactly the satellite band's mass, also across the
+    periodic boundary; with no satellite it is 0."""
+    main, sat = disc(0.3, DX, (0.0, 0.0)), disc(0.1, DX, (0.7, 0.0))
+    band_main, band_sat = ring(0.25, 0.34, DX, (0.0, 0.0)), ring(0.05, 0.14, DX, (0.7, 0.0))  # within 2 dx
+    drop = np.vstack([main, sat])
+    frag = fragments(drop, None, LINK)
+    carriers = np.vstack([band_main, band_sat])
+    mass = np.r_[np.full(len(band_main), 1.0), np.full(len(band_sat), 3.0)]
+    expected = 3.0 * len(band_sat) / mass.sum()
+    assert frag["n_fragments"] == 2 and np.sum(frag["labels"] == frag["main"]) == len(main)
+    assert shed_fraction(drop, frag["labels"], frag["main"], carriers, mass, 3 * DX) == pytest.approx(expected)
+    L = 2.0  # the same, shifted so that the satellite sits across x = L
+    wrap = lambda x: np.c_[np.mod(x[:, 0] + 1.35, L), x[:, 1]]  # noqa: E731
+    frag_p = fragments(wrap(drop), None, LINK, period_x=L)
+    assert shed_fraction(wrap(drop), frag_p["labels"], frag_p["main"], wrap(carriers), mass, 3 * DX,
+                         period_x=L) == pytest.approx(expected)
+    alone = fragments(main, None, LINK)
+    assert shed_fraction(main, alone["labels"], alone["main"], band_main, mass[:len(band_main)], 3 * DX) == 0.0
 
 
 def test_fragments_mirror_half_box():

@@ -250,13 +250,42 @@ def fragments(x, vol=None, link=None, period_x=None, mirror=None):
     lab = np.empty(n, dtype=np.int64)
     lab[order] = _components(n, i, j)
     vols = np.bincount(lab, weights=w)
+    full = vols.copy()  # each label's volume in the full system
     if mirror is not None:
         axis, pos = mirror
         touch = np.zeros(len(vols), dtype=bool)
         touch[lab[np.abs(x[:, axis] - pos) < 0.5 * link]] = True
+        full[touch] *= 2.0
         vols = np.concatenate((2.0 * vols[touch], vols[~touch], vols[~touch]))
     vols = np.sort(vols)[::-1]
-    return dict(n_fragments=int(len(vols)), largest_fraction=float(vols[0] / vols.sum()), volumes=vols)
+    return dict(n_fragments=int(len(vols)), largest_fraction=float(vols[0] / vols.sum()), volumes=vols,
+                labels=lab, main=int(np.argmax(full)))
+
+
+def shed_fraction(x_drop, labels, main, x_carrier, mass, reach, period_x=None):
+    """Share of the surfactant mass that left with the smaller fragments (tip streaming): each carrier
+    (a particle with m_s != 0, of either phase) belongs to the fragment of its nearest drop particle within
+    ``reach``; carriers with none that close count with the main drop. ``labels``/``main`` from fragments()."""
+    x_drop, x_carrier = _as_points(x_drop), _as_points(x_carrier)
+    total = float(np.sum(mass))
+    if total == 0.0 or len(x_drop) == 0:
+        return 0.0
+    n_drop = len(x_drop)
+    i, j, order = _pairs_within(np.concatenate((x_drop, x_carrier)), float(reach), period_x)
+    i, j = order[i], order[j]
+    keep = (i < n_drop) & (j >= n_drop)  # drop particle i, carrier j (each unordered pair appears once
+    keep_r = (j < n_drop) & (i >= n_drop)  # in one of the two orientations)
+    drop_idx = np.concatenate((i[keep], j[keep_r]))
+    carrier = np.concatenate((j[keep], i[keep_r])) - n_drop
+    dr = x_carrier[carrier] - x_drop[drop_idx]
+    if period_x is not None:
+        dr[:, 0] = _wrap(dr[:, 0], period_x)
+    dist = np.einsum("ij,ij->i", dr, dr)
+    by = np.lexsort((dist, carrier))  # per carrier, nearest drop particle first
+    first = np.unique(carrier[by], return_index=True)[1]
+    nearest_label = np.full(len(x_carrier), main)
+    nearest_label[carrier[by][first]] = labels[drop_idx[by][first]]
+    return float(np.sum(mass[nearest_label != main]) / total)
 
 
 def signed_elongation(x, vol=None, period_x=None):

@@ -91,7 +91,8 @@ def capillary_mode_2d(n, rho_d, rho_b, eta_d, eta_b) -> complex:
 
 
 def drop_columns(sim, snap: dict) -> dict:
-    """Deformation (second moments, boundary cross-check), volume and fragments of phase 1."""
+    """Deformation (second moments, boundary cross-check), volume and fragments of phase 1; with surfactant
+    also `surfactant_shed`, the share of m_s that left with the smaller fragments (tip streaming)."""
     drop = (snap["kind"] == FLUID) & (snap["phase"] == 1)
     period, dx = sim.grid.length[0], sim.setup.dx
     x, vol = snap["x"][drop], snap["vol"][drop]
@@ -104,10 +105,16 @@ def drop_columns(sim, snap: dict) -> dict:
                                 period_x=period, band=dx)
     cross = diagnostics.interface_deformation(rim, centre, period_x=period, band=dx)
     frag = diagnostics.fragments(x, vol, link=1.5 * dx, period_x=period, mirror=(1, 0.0) if half else None)
-    return {"D": shape["D"], "angle_deg": shape["angle_deg"], "D_iface": cross["D_iface"],
-            "drop_volume": float(vol.sum()) * (2 if half else 1),
-            "elongation": diagnostics.signed_elongation(x, vol, period_x=period),
-            "n_fragments": frag["n_fragments"], "largest_fraction": frag["largest_fraction"]}
+    out = {"D": shape["D"], "angle_deg": shape["angle_deg"], "D_iface": cross["D_iface"],
+           "drop_volume": float(vol.sum()) * (2 if half else 1),
+           "elongation": diagnostics.signed_elongation(x, vol, period_x=period),
+           "n_fragments": frag["n_fragments"], "largest_fraction": frag["largest_fraction"]}
+    if "surfactant_mass" in snap:
+        carrier = (snap["kind"] == FLUID) & (snap["surfactant_mass"] != 0.0)
+        out["surfactant_shed"] = diagnostics.shed_fraction(x, frag["labels"], frag["main"], snap["x"][carrier],
+                                                           snap["surfactant_mass"][carrier],
+                                                           sim.numerics.support, period_x=period)
+    return out
 
 
 def laplace_jump(sim, snap: dict) -> float:

@@ -69,4 +69,5 @@ class ShearDrop(Scene):
         if "surfactant_mass" in last:
             out["surfactant_mass_rel_drift"] = last["surfactant_mass"] / history[0]["surfactant_mass"] - 1.0
             out["gamma_max"], out["gamma_max_smooth"] = last["gamma_max"], last["gamma_max_smooth"]
+            out["surfactant_shed"] = last["surfactant_shed"]
         return out
