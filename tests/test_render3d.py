@@ -163,3 +163,17 @@ def test_frame_writer_uses_the_3d_frames_for_3d_runs(tmp_path):
     assert done["frames"] == 2 and (tmp_path / "movie.mp4").stat().st_size > 0
     first = iio.imread(tmp_path / "frames" / "frame_0000.png")
     assert first.shape[:2] == (render3d.FRAME_PX[1], render3d.FRAME_PX[0])
+
+
+def test_final_picture_of_a_3d_run_is_the_3d_frame(tmp_path):
+    """final.png of a 3D run is the 3D frame (surface, cut-open particles, slice through the mirror plane of a
+    half box), not the 2D painter's slab about the median y (which misses a half box's drop centre)."""
+    import types
+
+    prep = types.SimpleNamespace(setup=types.SimpleNamespace(dx=DX, dim=3), scene=types.SimpleNamespace(name="shear_drop"),
+                                 values={"half_y": True, "Ca": 0.4})
+    render.render_final(ellipsoid(half=True) | {"t": 1.0}, prep, tmp_path / "final.png")
+    pixels = iio.imread(tmp_path / "final.png")[..., :3]
+    assert pixels.shape[:2] == (render3d.FRAME_PX[1], render3d.FRAME_PX[0])
+    surface, particles, slab = frame_regions(pixels)
+    assert viridis_fraction(surface) > 0.05 and slab.std() > 15
