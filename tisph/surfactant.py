@@ -261,9 +261,7 @@ class SurfactantTerms:
         sub = dt / substeps
         for k in range(substeps):
             if k > 0:
-                self.concentration()
-                self.gradient()
-                self.transport()
+                self.rates()
             if self._limiters(sub):
                 self._limited_rate()
             self._update(sub)
@@ -324,8 +322,12 @@ class SurfactantTerms:
         return out
 
     def refresh(self):
-        """After the colour gradient: hand over, Gamma and alpha, grad Gamma, transport rate."""
+        """After the colour gradient: hand over, then the rates."""
         self.hand_over()
+        self.rates()
+
+    def rates(self):
+        """Gamma and alpha, grad Gamma and the transport rate (P11) from the current m_s."""
         self.concentration()
         self.gradient()
         self.transport()
