@@ -2,15 +2,15 @@
 
 Runs `python -m tisph run --preset fig2-surfactant --dim 3 --res R --t-end T --set half_y=true --arch cuda`
 (the half box: the drop is symmetric about its y mid-plane, so a mirror plane halves the work), then reports
-D and the inclination (means over the last third of the run), Gamma_max (particle and kernel-averaged), the
-surfactant-mass drift, wall and compile time, particle-steps/s and the backend Taichi actually started. Exits
-1 if the backend is not CUDA (Taichi falls back to the CPU with only a warning), unless --arch says otherwise.
+D and the inclination (means over the last third of the run, as benchmarks/paper_cases.py tabulates them),
+Gamma_max (particle and kernel-averaged), the surfactant-mass drift, wall and compile time, particle-steps/s
+and the backend Taichi actually started. Exits 1 if the backend is not CUDA (Taichi falls back to the CPU
+with only a warning), unless --arch says otherwise.
 
     python benchmarks/gpu_check.py                     # R/dx = 10, T = 10: sized for ~10 min on one GPU
     python benchmarks/gpu_check.py --arch cpu --res 4 --t-end 0.2   # a dry run of the script on the CPU
 """
 import argparse
-import csv
 import json
 import os
 import subprocess
@@ -18,24 +18,21 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
+from paper_cases import load_run, tabulate  # benchmarks/ is on sys.path when this script runs
 
 ROOT = Path(__file__).resolve().parent.parent
 BACKENDS = {"cuda": "cuda", "cpu": "x64", "vulkan": "vulkan", "metal": "metal"}
 
 
 def report(out: Path, wall: float) -> dict:
-    summary = json.loads((out / "summary.json").read_text())
-    rows = list(csv.DictReader(open(out / "diagnostics.csv")))
-    col = {k: np.array([float(r[k]) for r in rows]) for k in ("t", "D", "angle_deg", "gamma_max",
-                                                              "gamma_max_smooth", "surfactant_mass")}
-    late = col["t"] >= 2 * col["t"][-1] / 3
-    keys = ("status", "backend", "n_fluid", "steps", "t", "wall_s", "compile_s", "particle_steps_per_s")
-    return {**{k: summary.get(k) for k in keys}, "process_wall_s": wall,
-            "D_late_mean": float(col["D"][late].mean()), "D_final": float(col["D"][-1]),
-            "angle_deg_late_mean": float(col["angle_deg"][late].mean()),
-            "gamma_max_peak": float(col["gamma_max"].max()), "gamma_max_smooth_peak": float(col["gamma_max_smooth"].max()),
-            "surfactant_mass_rel_drift": float(np.abs(col["surfactant_mass"] / col["surfactant_mass"][0] - 1).max())}
+    """paper_cases' row for the run (window: its last third), with the backend and the process wall time."""
+    run = load_run(out)
+    t_end = run["columns"]["t"][-1]
+    row = tabulate(run, (2 * t_end / 3, t_end))
+    keys = ("status", "n_fluid", "steps", "t_end", "wall_s", "particle_steps_per_s", "D_mean", "D_sem",
+            "angle_deg_mean", "gamma_max_peak", "gamma_max_smooth_peak", "surfactant_mass_rel_drift")
+    return {"backend": run["summary"]["backend"], "compile_s": run["summary"]["compile_s"], "process_wall_s": wall,
+            **{k: row[k] for k in keys}}
 
 
 def main():

@@ -15,7 +15,6 @@ surfactant's mean and kernel-averaged maximum concentration against t, the windo
     python benchmarks/paper_cases.py --runs runs/a,runs/b [--window 20,30]   # tabulate existing run folders
 """
 import argparse
-import csv
 import json
 import os
 import subprocess
@@ -61,12 +60,10 @@ def load_run(out: Path) -> dict:
     if not (out / "summary.json").exists():
         err = (out / "stderr.txt").read_text() if (out / "stderr.txt").exists() else "no summary.json"
         return {"case": out.name, "status": "no summary", "stderr": err}
+    from tisph.render import read_diagnostics
+
     config = json.loads((out / "config.json").read_text())
-    rows = list(csv.DictReader(open(out / "diagnostics.csv")))
-    columns = {name: np.array([float(r[name]) for r in rows]) for name in rows[0]
-               if name in ("t", "D", "angle_deg", "n_fragments", "gamma_max", "gamma_max_smooth", "alpha_min",
-                           "surfactant_mass", "gamma_mean", "interface_area", "surfactant_shed",
-                           "largest_fraction")}
+    columns = read_diagnostics(out / "diagnostics.csv")
     return {"case": label(config), "dim": config["dim"], "res": config["res"],
             "alpha0": config["derived"]["alpha"], "summary": json.loads((out / "summary.json").read_text()),
             "columns": columns, "dir": str(out)}
