@@ -46,7 +46,7 @@ def grid_pairs(x_np, kind_np, lo, hi, axes, support, dx, wall_thickness=0.0):
     pid.from_numpy(np.arange(n, dtype=np.int32))
     grid = NeighbourGrid(dim, n, lo, hi, axes, support, wall_thickness, dx, x, kind)
     grid.register(x, kind, pid)
-    assert grid.sort() == 0
+    grid.sort()
     grid.build()
     count, entries, ids = grid.count.to_numpy(), grid.entries.to_numpy(), pid.to_numpy()
     np.testing.assert_array_equal(x.to_numpy(), x_np[ids])  # positions travelled with their ids

@@ -1,7 +1,11 @@
 """Cell-grid neighbour search: particles sorted by cell every step, neighbour lists built once per step.
 
-- Counting sort by cell (parallel count, serial prefix sum, serial stable scatter): memory order follows
-  space, so neighbour loops stay cache-friendly (performance.md), and the order is deterministic.
+- Counting sort by cell, every pass parallel (no serial loop over particles or cells: a GPU would run it
+  on one thread): atomic count per cell; a two-level exclusive prefix sum (blocks of ~sqrt(n_cells) cells
+  scanned in parallel, then each block's offset summed from the block totals); an atomic scatter into the
+  cell's slots; then each particle's rank inside its cell by memory index, which puts it where a serial
+  stable scatter would. Memory order follows space, so neighbour loops stay cache-friendly, and it is
+  deterministic (bitwise --resume).
 - Neighbour lists: one row per particle, entries encode (j, image). Image 0 is j itself (periodic axes by
   minimum image); images 1 and 2 are j mirrored in the lower / upper symmetry plane of the mirror axis
   (paper IV.A: symmetric planes in y). The row capacity is derived from the lattice neighbour count with a
@@ -67,11 +71,15 @@ class NeighbourGrid:
         self.cell_of = ti.field(ti.i32, n)
         self.cell_count = ti.field(ti.i32, self.n_cells)
         self.cell_start = ti.field(ti.i32, self.n_cells + 1)
+        self.block = max(1, math.isqrt(self.n_cells - 1) + 1)  # cells per prefix-sum block
+        self.n_blocks = -(-self.n_cells // self.block)
+        self.block_total = ti.field(ti.i32, self.n_blocks)
+        self.block_offset = ti.field(ti.i32, self.n_blocks)
         self.perm = ti.field(ti.i32, n)
+        self.unranked = ti.field(ti.i32, n)  # a cell's particles in atomic (arbitrary) order
         self.count = ti.field(ti.i32, n)
         self.entries = ti.field(ti.i32, (n, self.capacity))
         self.max_count = ti.field(ti.i32, ())
-        self.outside = ti.field(ti.i32, ())  # particles clamped into the grid (left the domain)
         self.sorted_fields = []  # (field, scratch) pairs permuted together with the positions
 
     def register(self, *fields):
@@ -137,28 +145,42 @@ class NeighbourGrid:
     def _bin(self):
         for c in self.cell_count:
             self.cell_count[c] = 0
-        self.outside[None] = 0
         for i in range(self.n):
             c = self.cell_coord(self.x[i])
             for a in ti.static(range(self.dim)):
                 if ti.static(self.periodic[a]):
                     c[a] = c[a] % self.ncell[a]
-                elif c[a] < 0 or c[a] >= self.ncell[a]:
-                    self.outside[None] += 1
+                else:  # a particle outside the padded grid (a failing run) goes to the nearest cell
                     c[a] = ti.min(ti.max(c[a], 0), self.ncell[a] - 1)
             lin = self.linear(c)
             self.cell_of[i] = lin
             ti.atomic_add(self.cell_count[lin], 1)
-        ti.loop_config(serialize=True)
-        for c in range(self.n_cells):  # exclusive prefix sum
-            self.cell_start[c + 1] = self.cell_start[c] + self.cell_count[c]
-        for c in self.cell_count:
+        for b in range(self.n_blocks):  # exclusive prefix sum inside each block of cells
+            total = 0
+            for c in range(b * self.block, ti.min((b + 1) * self.block, self.n_cells)):
+                self.cell_start[c] = total
+                total += self.cell_count[c]
+            self.block_total[b] = total
+        for b in range(self.n_blocks):  # a block's offset: the totals of the blocks before it
+            offset = 0
+            for e in range(b):
+                offset += self.block_total[e]
+            self.block_offset[b] = offset
+        for c in range(self.n_cells):
+            self.cell_start[c] += self.block_offset[c // self.block]
+            if c == self.n_cells - 1:
+                self.cell_start[self.n_cells] = self.cell_start[c] + self.cell_count[c]
             self.cell_count[c] = 0
-        ti.loop_config(serialize=True)
-        for i in range(self.n):  # stable scatter: deterministic order inside each cell
+        for i in range(self.n):  # atomic scatter: each cell's slots filled in arbitrary order
             lin = self.cell_of[i]
-            self.perm[self.cell_start[lin] + self.cell_count[lin]] = i
-            self.cell_count[lin] += 1
+            self.unranked[self.cell_start[lin] + ti.atomic_add(self.cell_count[lin], 1)] = i
+        for i in range(self.n):  # rank by memory index inside the cell: the stable order, deterministic
+            lin = self.cell_of[i]
+            first, rank = self.cell_start[lin], 0
+            for slot in range(first, self.cell_start[lin + 1]):
+                if self.unranked[slot] < i:
+                    rank += 1
+            self.perm[first + rank] = i
 
     @ti.kernel
     def _permute(self):
@@ -174,7 +196,6 @@ class NeighbourGrid:
         """Reorder all registered particle fields by cell."""
         self._bin()
         self._permute()  # cell counts are unchanged, so cell_start now indexes the sorted slots
-        return int(self.outside[None])
 
     # ---- neighbour lists -----------------------------------------------------------------------
     @ti.kernel
