@@ -4,9 +4,11 @@ One fresh process per configuration (2D / 3D x f32 / f64), each doing:
   1. warm-up (compiles every kernel), then R interleaved rounds of [K full steps | M bare density passes],
      each block timed with ti.sync(); the medians over rounds give ms/step and ms/pass;
   2. a second process with ti.init(kernel_profiler=True) for the per-kernel (per offloaded task) breakdown.
-The bare density pass is written here, not taken from tisph: for every particle, loop over the 3^d cells
-around it in the solver's own sorted cell grid (cell_start) and sum W over candidates inside the support,
-with the minimum image on periodic axes; no neighbour lists, no mirror images, no kinds.
+The bare density pass is written here, not taken from tisph: for every particle, loop over the cells within
+one support around it in the solver's own sorted cell grid (cell_start; 5^d cells of half a support, the
+cells along a non-periodic last axis as one slot range, as the solver's list build does) and sum W over
+candidates inside the support, with the minimum image on periodic axes; no neighbour lists, no mirror
+images, no kinds. It is the cheapest density the solver's data structure allows: the unit of cost.
 
     python benchmarks/throughput.py [--quick] [--arch cpu|cuda] [--out DIR]
 
@@ -62,6 +64,8 @@ def bare_density(sim):
     """A minimal density kernel over the solver's sorted cell grid (see the module docstring)."""
     import taichi as ti
 
+    from tisph.neighbors import CELLS_PER_SUPPORT
+
     g, kern = sim.grid, sim.kernel
     dim, n = sim.dim, sim.n
     origin, size, ncell = list(g.origin), list(g.cell_size), list(g.ncell)
@@ -69,6 +73,9 @@ def bare_density(sim):
     h2 = g.support * g.support
     x, cell_start = sim.x, g.cell_start
     sigma = ti.field(sim.real, n)
+    reach = CELLS_PER_SUPPORT
+    merged = not periodic[dim - 1]  # cells along a non-periodic last axis are adjacent slots: one range
+    lead = dim - 1 if merged else dim
 
     @ti.kernel
     def density_pass():
@@ -78,23 +85,37 @@ def bare_density(sim):
             for a in ti.static(range(dim)):
                 base[a] = ti.cast(ti.floor((xi[a] - origin[a]) / size[a]), ti.i32)
             s = 0.0
-            for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * dim)))):
-                c = base + off
+            for off in ti.grouped(ti.ndrange(*([(-reach, reach + 1)] * lead))):
+                c = ti.Vector([0] * dim)
                 ok = True
-                for a in ti.static(range(dim)):
+                for a in ti.static(range(lead)):
+                    c[a] = base[a] + off[a]
                     if ti.static(periodic[a]):
                         c[a] = c[a] % ncell[a]
                     elif c[a] < 0 or c[a] >= ncell[a]:
                         ok = False
                 if ok:
-                    lin = 0
-                    for a in ti.static(range(dim)):
-                        lin = lin * ncell[a] + c[a]
-                    for j in range(cell_start[lin], cell_start[lin + 1]):
+                    first, stop = 0, 0
+                    if ti.static(merged):
+                        c[dim - 1] = ti.max(base[dim - 1] - reach, 0)
+                        lin = 0
+                        for a in ti.static(range(dim)):
+                            lin = lin * ncell[a] + c[a]
+                        first = cell_start[lin]
+                        stop = cell_start[lin + ti.min(base[dim - 1] + reach, ncell[dim - 1] - 1) - c[dim - 1] + 1]
+                    else:
+                        lin = 0
+                        for a in ti.static(range(dim)):
+                            lin = lin * ncell[a] + c[a]
+                        first, stop = cell_start[lin], cell_start[lin + 1]
+                    for j in range(first, stop):
                         r = xi - x[j]
                         for a in ti.static(range(dim)):
                             if ti.static(periodic[a]):
-                                r[a] -= length[a] * ti.round(r[a] / length[a])
+                                if r[a] > 0.5 * length[a]:
+                                    r[a] -= length[a]
+                                elif r[a] < -0.5 * length[a]:
+                                    r[a] += length[a]
                         d2 = r.norm_sqr()
                         if d2 < h2:
                             s += kern.w(ti.sqrt(d2))

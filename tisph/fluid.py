@@ -36,16 +36,13 @@ class FluidTerms:
 
     @ti.kernel
     def density(self):
-        """(P7) and (P3) for fluid particles; records the largest relative density error."""
-        s, nb = self.s, self.s.grid
+        """(P7) and (P3) for fluid particles from the kernel sum the neighbour-list build computed; records
+        the largest relative density error."""
+        s = self.s
         s.stats[None].density_error = 0.0
-        w0 = s.kernel.w(0.0)
         for i in range(s.n):
             if s.kind[i] == FLUID:
-                sigma = w0
-                for k in range(nb.count[i]):
-                    j, img, r = nb.pair(i, k)
-                    sigma += s.kernel.w(r.norm())
+                sigma = s.grid.kernel_sum[i]
                 ph = s.phase[i]
                 s.vol[i] = 1.0 / sigma
                 s.rho[i] = s.mass[ph] * sigma

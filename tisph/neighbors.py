@@ -6,10 +6,14 @@
   cell's slots; then each particle's rank inside its cell by memory index, which puts it where a serial
   stable scatter would. Memory order follows space, so neighbour loops stay cache-friendly, and it is
   deterministic (bitwise --resume).
+- Cells are half a support wide (CELLS_PER_SUPPORT = 2): a particle scans the 5^d cells within one support,
+  (5/2)^d = 15.6 supports^3 of candidates in 3D instead of 27 with support-wide cells.
 - Neighbour lists: one row per particle, entries encode (j, image). Image 0 is j itself (periodic axes by
   minimum image); images 1 and 2 are j mirrored in the lower / upper symmetry plane of the mirror axis
   (paper IV.A: symmetric planes in y). The row capacity is derived from the lattice neighbour count with a
   factor of two; a row that would overflow stops the run loudly (`NeighbourOverflow`), it never drops one.
+- The same pass sums the kernel over each fluid particle's list, sum_j W_ij + W(0) (the number density of
+  (P7) in fluid.py), when the grid is given the kernel: the candidates' distances are at hand there.
 """
 
 import math
@@ -17,7 +21,9 @@ import math
 import numpy as np
 import taichi as ti
 
-from .setup import WALL
+from .setup import FLUID, WALL
+
+CELLS_PER_SUPPORT = 2  # cells per kernel support along each axis
 
 
 class NeighbourOverflow(RuntimeError):
@@ -29,13 +35,13 @@ class DomainError(RuntimeError):
 
 
 def grid_layout(lo, hi, axes, support, wall_thickness):
-    """Per axis: grid origin, number of cells and cell size (cells are at least one support wide)."""
+    """Per axis: grid origin, number of cells and cell size (at least 1/CELLS_PER_SUPPORT of a support)."""
     origin, ncell, size = [], [], []
     for a, mode in enumerate(axes):
         pad = wall_thickness + support if mode == "wall" else 0.0
         start, length = lo[a] - pad, hi[a] - lo[a] + 2 * pad
-        n = int(math.floor(length / support + 1e-9))
-        if mode == "periodic" and n < 3:
+        n = int(math.floor(length / support * CELLS_PER_SUPPORT + 1e-9))
+        if mode == "periodic" and length < 3 * support * (1 - 1e-9):
             raise DomainError(
                 f"box length {hi[a] - lo[a]:g} along axis {a} is below 3 kernel supports ({3 * support:g}): "
                 "enlarge the box or refine the resolution"
@@ -56,9 +62,10 @@ def row_capacity(dim: int, support: float, dx: float) -> int:
 
 @ti.data_oriented
 class NeighbourGrid:
-    def __init__(self, dim, n, lo, hi, axes, support, wall_thickness, dx, x, kind):
+    def __init__(self, dim, n, lo, hi, axes, support, wall_thickness, dx, x, kind, kernel=None):
         self.dim, self.n, self.axes, self.support = dim, n, tuple(axes), support
-        self.x, self.kind = x, kind
+        self.x, self.kind, self.kernel = x, kind, kernel
+        self.sums_kernel = kernel is not None
         self.lo, self.hi = [float(v) for v in lo], [float(v) for v in hi]
         self.length = [h - l for l, h in zip(self.lo, self.hi)]
         self.periodic = tuple(m == "periodic" for m in axes)
@@ -80,6 +87,7 @@ class NeighbourGrid:
         self.count = ti.field(ti.i32, n)
         self.entries = ti.field(ti.i32, (n, self.capacity))
         self.max_count = ti.field(ti.i32, ())
+        self.kernel_sum = ti.field(x.dtype, n) if kernel is not None else None  # W(0) + sum_j W_ij (fluid)
         self.sorted_fields = []  # (field, scratch) pairs permuted together with the positions
 
     def register(self, *fields):
@@ -112,10 +120,13 @@ class NeighbourGrid:
 
     @ti.func
     def wrap_delta(self, r):
-        """Minimum-image displacement on periodic axes."""
+        """Minimum-image displacement on periodic axes (|r| < L/2 after the wrap: positions are in the box)."""
         for a in ti.static(range(self.dim)):
             if ti.static(self.periodic[a]):
-                r[a] -= self.length[a] * ti.round(r[a] / self.length[a])
+                if r[a] > 0.5 * self.length[a]:
+                    r[a] -= self.length[a]
+                elif r[a] < -0.5 * self.length[a]:
+                    r[a] += self.length[a]
         return r
 
     @ti.func
@@ -202,7 +213,7 @@ class NeighbourGrid:
     def _build(self):
         self.max_count[None] = 0
         for i in range(self.n):
-            n_i = 0
+            n_i, w_sum = 0, 0.0
             wall_i = self.kind[i] == WALL
             for img in range(3 if ti.static(self.mirror_axis >= 0) else 1):  # runtime loops: compact kernels
                 p = self.image(self.x[i], img)  # |x_i - image(x_j)| = |image(x_i) - x_j|
@@ -210,24 +221,29 @@ class NeighbourGrid:
                 if ti.static(self.mirror_axis >= 0):
                     near = img == 0 or abs(p[self.mirror_axis] - self.x[i][self.mirror_axis]) < 2.0 * self.support
                 if near:
-                    n_i = self._scan(i, p, img, n_i, wall_i)
+                    n_i, w_sum = self._scan(i, p, img, n_i, w_sum, wall_i)
             self.count[i] = ti.min(n_i, self.capacity)
+            if ti.static(self.sums_kernel):
+                if self.kind[i] == FLUID:
+                    self.kernel_sum[i] = self.kernel.w(0.0) + w_sum
             if n_i > self.max_count[None]:  # a plain read first: the atomic is rare, no cache-line ping-pong
                 ti.atomic_max(self.max_count[None], n_i)
 
     @ti.func
-    def _scan(self, i, p, img, n_i, wall_i):
-        """Append the neighbours of p (x_i or its image img) to row i, in cell order then slot order.
+    def _scan(self, i, p, img, n_i, w_sum, wall_i):
+        """Append the neighbours of p (x_i or its image img) to row i, in cell order then slot order, and
+        add their kernel values to w_sum (when the grid has the kernel).
 
-        When the last axis is not periodic, the (up to) three cells along it are adjacent in the sorted
-        order, so they are scanned as one slot range: same candidates, same order, a third of the loops.
+        When the last axis is not periodic, the cells along it within reach are adjacent in the sorted
+        order, so they are scanned as one slot range: same candidates, same order, a fifth of the loops.
         The cell offsets are a runtime loop (not unrolled): the kernel compiles several times faster.
         """
+        reach = ti.static(CELLS_PER_SUPPORT)
         base = self.cell_coord(p)
         last = ti.static(self.dim - 1)
         merged = ti.static(not self.periodic[last])
         lead = ti.static(self.dim - 1 if merged else self.dim)
-        for off in ti.grouped(ti.ndrange(*([(-1, 2)] * lead))):
+        for off in ti.grouped(ti.ndrange(*([(-reach, reach + 1)] * lead))):
             c = ti.Vector([0] * self.dim)
             valid = True
             for a in ti.static(range(lead)):
@@ -239,7 +255,8 @@ class NeighbourGrid:
             if valid:
                 first, stop = 0, 0
                 if ti.static(merged):
-                    lo_c, hi_c = ti.max(base[last] - 1, 0), ti.min(base[last] + 1, self.ncell[last] - 1)
+                    lo_c = ti.max(base[last] - reach, 0)
+                    hi_c = ti.min(base[last] + reach, self.ncell[last] - 1)
                     if lo_c <= hi_c:
                         c[last] = lo_c
                         first = self.cell_start[self.linear(c)]
@@ -249,14 +266,15 @@ class NeighbourGrid:
                     lin = self.linear(c)
                     first, stop = self.cell_start[lin], self.cell_start[lin + 1]
                 for j in range(first, stop):  # particles are sorted: these slots are the cells' particles
-                    keep = (img != 0 or j != i) and not (wall_i and self.kind[j] == WALL)
-                    if keep:
-                        r = self.wrap_delta(p - self.x[j])
-                        if r.norm_sqr() < self.support * self.support:
+                    r = self.wrap_delta(p - self.x[j])  # distance first: most candidates end here
+                    if r.norm_sqr() < self.support * self.support:
+                        if (img != 0 or j != i) and not (wall_i and self.kind[j] == WALL):
                             if n_i < self.capacity:
                                 self.entries[i, n_i] = (j << 2) | img
                             n_i += 1
-        return n_i
+                            if ti.static(self.sums_kernel):
+                                w_sum += self.kernel.w(r.norm())
+        return n_i, w_sum
 
     def build(self):
         self._build()
