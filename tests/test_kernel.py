@@ -1,34 +1,47 @@
-"""Quintic spline kernel (kernel.py): normalisation, monotonicity, gradient sign, Taichi == numpy."""
+"""Kernels (kernel.py: quintic spline, Wendland C2, C4): normalisation, support, monotonicity, gradient sign,
+Taichi == numpy == finite differences."""
 import math
 
 import numpy as np
 import pytest
 import taichi as ti
 
-from tisph.kernel import SUPPORT, QuinticKernel, normalisation
+from tisph.kernel import KERNELS, SUPPORT_FACTOR, Kernel, normalisation
 
 H = 0.37  # an arbitrary smoothing length: the normalisation must scale as 1/h^d
 
 
-def radial_integral(dim, h, n=200_001):
-    """Integral of W over R^dim, computed along r with the trapezoid rule (W is C^4, the error ~ 1e-11)."""
-    kern = QuinticKernel(dim, h)
-    r = np.linspace(0.0, SUPPORT * h, n)
+CASES = [(name, dim) for name in KERNELS for dim in (1, 2, 3) if name == "quintic" or dim > 1]
+
+
+def radial_integral(name, dim, h, n=200_001):
+    """Integral of W over R^dim, computed along r with the trapezoid rule (W is C^2 or smoother: the error
+    is ~ 1e-10 or below)."""
+    kern = Kernel(dim, h, name)
+    r = np.linspace(0.0, SUPPORT_FACTOR[name] * h, n)
     shell = {1: 2.0 * np.ones_like(r), 2: 2.0 * math.pi * r, 3: 4.0 * math.pi * r**2}[dim]
     f = shell * kern.w_numpy(r)
     return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(r)))
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("name, dim", CASES)
 @pytest.mark.parametrize("h", [1.0, H])
-def test_integral_of_w_is_one(dim, h):
-    assert QuinticKernel(dim, h).sigma == normalisation(dim, h)
-    assert radial_integral(dim, h) == pytest.approx(1.0, abs=1e-9)
+def test_integral_of_w_is_one(name, dim, h):
+    assert Kernel(dim, h, name).sigma == normalisation(dim, h, name)
+    assert radial_integral(name, dim, h) == pytest.approx(1.0, abs=1e-9)
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
-def test_w_vanishes_at_and_beyond_support(dim):
-    kern = QuinticKernel(dim, H)
+def test_unknown_kernel_and_dimension_are_refused():
+    with pytest.raises(ValueError, match="unknown kernel"):
+        Kernel(2, H, "cubic")
+    with pytest.raises(ValueError, match="dimensions"):
+        Kernel(1, H, "wendland_c2")
+
+
+@pytest.mark.parametrize("name, dim", CASES)
+def test_w_vanishes_at_and_beyond_support(name, dim):
+    kern = Kernel(dim, H, name)
+    SUPPORT = SUPPORT_FACTOR[name]
     r = np.array([SUPPORT * H * (1 + 1e-12), SUPPORT * H * 1.0001, 10 * H])
     assert np.all(kern.w_numpy(r) == 0.0)
     assert kern.w_numpy(0.0) > 0.0
@@ -50,9 +63,11 @@ def evaluate_taichi(kern, r_np):
     return w.to_numpy(), dw.to_numpy()
 
 
+@pytest.mark.parametrize("name", KERNELS)
 @pytest.mark.parametrize("dim", [2, 3])
-def test_taichi_matches_numpy_and_finite_differences(ti_cpu, dim):
-    kern = QuinticKernel(dim, H)
+def test_taichi_matches_numpy_and_finite_differences(ti_cpu, name, dim):
+    kern = Kernel(dim, H, name)
+    SUPPORT = SUPPORT_FACTOR[name]
     r = np.linspace(0.0, 1.2 * SUPPORT * H, 4001)
     w, dw = evaluate_taichi(kern, r)
     np.testing.assert_allclose(w, kern.w_numpy(r), rtol=1e-13, atol=1e-15 * kern.sigma)
@@ -68,12 +83,14 @@ def test_taichi_matches_numpy_and_finite_differences(ti_cpu, dim):
     assert np.all(dw[(r > 0.01 * H) & (r < 0.99 * SUPPORT * H)] < 0.0)
 
 
+@pytest.mark.parametrize("name", KERNELS)
 @pytest.mark.parametrize("dim", [2, 3])
-def test_gradient_formula_and_sign(ti_cpu, dim):
+def test_gradient_formula_and_sign(ti_cpu, name, dim):
     """grad_i W_ij = r_ij/|r_ij| dW/dr with r_ij = x_i - x_j (as fluid.py uses it): checked against a
     finite-difference gradient of W(|x_i - x_j|) in x_i. It points from x_i towards x_j (dW/dr < 0)."""
     rng = np.random.default_rng(1)
-    kern = QuinticKernel(dim, H)
+    kern = Kernel(dim, H, name)
+    SUPPORT = SUPPORT_FACTOR[name]
     r_ij = rng.normal(size=(50, dim))
     r_ij *= (rng.uniform(0.05, 0.95, 50) * SUPPORT * H / np.linalg.norm(r_ij, axis=1))[:, None]
     dist = np.linalg.norm(r_ij, axis=1)

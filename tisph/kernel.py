@@ -1,39 +1,67 @@
-"""Quintic spline kernel with support 3h (Morris, Fox & Zhu 1997), in 1, 2 and 3 dimensions.
+"""SPH smoothing kernels W(r, h): the paper's quintic spline and the Wendland C2 and C4 functions.
 
-W(q) = sigma_d [(3-q)^5 - 6(2-q)^5 + 15(1-q)^5],  q = r/h, terms dropped outside their range.
-sigma_1 = 1/(120 h), sigma_2 = 7/(478 pi h^2), sigma_3 = 1/(120 pi h^3)  (physics.md section 2).
+With q = r/h (terms dropped outside their range; docs/equations.md, tag K):
+- quintic spline, support 3h (Morris, Fox & Zhu 1997; the paper's kernel):
+    W = sigma_d [(3-q)^5 - 6(2-q)^5 + 15(1-q)^5],
+    sigma_1 = 1/(120 h), sigma_2 = 7/(478 pi h^2), sigma_3 = 1/(120 pi h^3);
+- Wendland C2, support 2h (Wendland 1995; Dehnen & Aly 2012, MNRAS 425, their table 1 with H = 2h):
+    W = sigma_d (1 - q/2)^4 (2q + 1),  sigma_2 = 7/(4 pi h^2), sigma_3 = 21/(16 pi h^3);
+    dW/dq = -5 sigma_d q (1 - q/2)^3;
+- Wendland C4, support 2h: W = sigma_d (1 - q/2)^6 (35/12 q^2 + 3q + 1), sigma_2 = 9/(4 pi h^2),
+    sigma_3 = 495/(256 pi h^3);  dW/dq = -14/3 sigma_d q (1 + 5/2 q) (1 - q/2)^5.
+Each integrates to 1 over space. The kernel is a compile-time choice (ti.static): the scene parameter
+`kernel`. With support 2h the Wendland kernels reach as far as the quintic at h_factor 1.5 (radius 3 dx).
 """
 import math
 
+import numpy as np
 import taichi as ti
 
-SUPPORT = 3.0  # kernel support radius in units of h
+KERNELS = ("quintic", "wendland_c2", "wendland_c4")
+SUPPORT_FACTOR = {"quintic": 3.0, "wendland_c2": 2.0, "wendland_c4": 2.0}  # support radius / h
+SUPPORT = SUPPORT_FACTOR["quintic"]  # the default kernel's support / h
 
 
-def normalisation(dim: int, h: float) -> float:
-    """sigma_d of the quintic spline; the integral of W over space is 1."""
-    return {1: 1.0 / (120.0 * h), 2: 7.0 / (478.0 * math.pi * h**2), 3: 1.0 / (120.0 * math.pi * h**3)}[dim]
+def normalisation(dim: int, h: float, kernel: str = "quintic") -> float:
+    """sigma_d: the integral of W over space is 1."""
+    table = {
+        "quintic": {1: 1.0 / (120.0 * h), 2: 7.0 / (478.0 * math.pi * h**2), 3: 1.0 / (120.0 * math.pi * h**3)},
+        "wendland_c2": {2: 7.0 / (4.0 * math.pi * h**2), 3: 21.0 / (16.0 * math.pi * h**3)},
+        "wendland_c4": {2: 9.0 / (4.0 * math.pi * h**2), 3: 495.0 / (256.0 * math.pi * h**3)},
+    }[kernel]
+    if dim not in table:
+        raise ValueError(f"kernel {kernel} is defined here for dimensions {sorted(table)}, not {dim}")
+    return table[dim]
 
 
 @ti.data_oriented
-class QuinticKernel:
-    """W and dW/dr as Taichi functions; h and the dimension are compile-time constants."""
+class Kernel:
+    """W and dW/dr as Taichi functions; the kernel, h and the dimension are compile-time constants."""
 
-    def __init__(self, dim: int, h: float):
-        self.dim, self.h = dim, h
-        self.radius = SUPPORT * h
-        self.sigma = normalisation(dim, h)
+    def __init__(self, dim: int, h: float, name: str = "quintic"):
+        if name not in KERNELS:
+            raise ValueError(f"unknown kernel {name!r}: one of {', '.join(KERNELS)}")
+        self.dim, self.h, self.name = dim, h, name
+        self.radius = SUPPORT_FACTOR[name] * h
+        self.sigma = normalisation(dim, h, name)
 
     @ti.func
     def w(self, r):
         q = r / self.h
         s = 0.0
-        if q < 3.0:
-            s = (3.0 - q) ** 5
+        if ti.static(self.name == "quintic"):
+            if q < 3.0:
+                s = (3.0 - q) ** 5
+                if q < 2.0:
+                    s -= 6.0 * (2.0 - q) ** 5
+                    if q < 1.0:
+                        s += 15.0 * (1.0 - q) ** 5
+        elif ti.static(self.name == "wendland_c2"):
             if q < 2.0:
-                s -= 6.0 * (2.0 - q) ** 5
-                if q < 1.0:
-                    s += 15.0 * (1.0 - q) ** 5
+                s = (1.0 - 0.5 * q) ** 4 * (2.0 * q + 1.0)
+        else:
+            if q < 2.0:
+                s = (1.0 - 0.5 * q) ** 6 * ((35.0 / 12.0) * q * q + 3.0 * q + 1.0)
         return self.sigma * s
 
     @ti.func
@@ -41,20 +69,29 @@ class QuinticKernel:
         """Scalar derivative dW/dr (<= 0); grad_i W_ij = r_ij / r * dW/dr."""
         q = r / self.h
         s = 0.0
-        if q < 3.0:
-            s = -5.0 * (3.0 - q) ** 4
+        if ti.static(self.name == "quintic"):
+            if q < 3.0:
+                s = -5.0 * (3.0 - q) ** 4
+                if q < 2.0:
+                    s += 30.0 * (2.0 - q) ** 4
+                    if q < 1.0:
+                        s -= 75.0 * (1.0 - q) ** 4
+        elif ti.static(self.name == "wendland_c2"):
             if q < 2.0:
-                s += 30.0 * (2.0 - q) ** 4
-                if q < 1.0:
-                    s -= 75.0 * (1.0 - q) ** 4
+                s = -5.0 * q * (1.0 - 0.5 * q) ** 3
+        else:
+            if q < 2.0:
+                s = -(14.0 / 3.0) * q * (1.0 + 2.5 * q) * (1.0 - 0.5 * q) ** 5
         return self.sigma * s / self.h
 
     def w_numpy(self, r):
         """The same kernel in numpy, for tests and post-processing."""
-        import numpy as np
-
         q = np.asarray(r, dtype=float) / self.h
-        s = np.where(q < 3, (3 - q) ** 5, 0.0)
-        s -= np.where(q < 2, 6 * (2 - q) ** 5, 0.0)
-        s += np.where(q < 1, 15 * (1 - q) ** 5, 0.0)
+        if self.name == "quintic":
+            s = np.where(q < 3, (3 - q) ** 5, 0.0)
+            s -= np.where(q < 2, 6 * (2 - q) ** 5, 0.0)
+            s += np.where(q < 1, 15 * (1 - q) ** 5, 0.0)
+        else:
+            t = np.clip(1.0 - 0.5 * q, 0.0, None)
+            s = t**4 * (2 * q + 1) if self.name == "wendland_c2" else t**6 * (35 / 12 * q**2 + 3 * q + 1)
         return self.sigma * s

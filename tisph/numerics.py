@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, replace
 
-from .kernel import SUPPORT
+from .kernel import SUPPORT_FACTOR
 from .setup import Setup
 
 GAMMA = 7.0  # EOS exponent (P3)
@@ -29,7 +29,7 @@ GAMMA = 7.0  # EOS exponent (P3)
 class Numerics:
     h: float
     dx: float
-    support: float  # kernel radius 3h
+    support: float  # kernel radius (3h quintic, 2h Wendland)
     sound_speed: tuple  # per phase
     p0: float
     b: float
@@ -84,7 +84,7 @@ def derive(setup: Setup, dt_factor: float = 1.0, density_variation: float = 0.01
     sound = tuple(math.sqrt(GAMMA * p0 / p.rho0) for p in setup.phases)
     rest = max(p0, 2.0 * (rho_max * U**2 + setup.capillary_pressure))
     num = Numerics(
-        h=h, dx=setup.dx, support=SUPPORT * h, sound_speed=sound, p0=p0, b=rest - p0, rest_pressure=rest,
+        h=h, dx=setup.dx, support=SUPPORT_FACTOR[setup.kernel] * h, sound_speed=sound, p0=p0, b=rest - p0, rest_pressure=rest,
         dt_cfl0=0.25 * h / max(sound), dt_viscous=0.125 * h**2 / nu_max if nu_max > 0 else math.inf,
         dt_surface_tension=math.inf, dt_surfactant=surfactant_dt(setup, h), dt_factor=dt_factor,
         density_variation=delta, rho_min=rho_min,

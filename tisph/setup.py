@@ -40,6 +40,7 @@ class Setup:
     capillary_pressure: float = 0.0  # largest expected capillary pressure jump
     surfactant: object = None  # SurfactantModel, or None for a clean interface
     gamma_init: np.ndarray | None = None  # (N,) initial Gamma per particle; uniform gamma0 if None
+    kernel: str = "quintic"  # smoothing kernel (kernel.KERNELS), a compile-time choice
     extra: dict = field(default_factory=dict)  # scene-specific data (e.g. drop centre)
 
     def __post_init__(self):

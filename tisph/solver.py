@@ -14,7 +14,7 @@ import taichi as ti
 from .boundary import ShearBox
 from .fluid import FluidTerms
 from .interface import InterfaceTerms
-from .kernel import QuinticKernel
+from .kernel import Kernel
 from .neighbors import NeighbourGrid
 from .numerics import GAMMA, Numerics
 from .params import InputError
@@ -55,11 +55,11 @@ class Solver:
         self.viscosity_contrast = max(etas) != min(etas)
         self.surface_tension = setup.alpha > 0 and len(setup.phases) > 1
         self.density_error_bound = density_error_bound
-        self.kernel = QuinticKernel(self.dim, numerics.h)
+        self.kernel = Kernel(self.dim, numerics.h, setup.kernel)
         self._allocate()
         wall_thickness = self._wall_layers() * setup.dx
         self.grid = NeighbourGrid(self.dim, self.n, setup.box_lo, setup.box_hi, setup.axes, numerics.support,
-                                  wall_thickness, setup.dx, self.x, self.kind)
+                                  wall_thickness, setup.dx, self.x, self.kind, self.kernel)
         self.state_fields = {"x": self.x, "v": self.v, "acc": self.acc, "phase": self.phase, "kind": self.kind,
                              "pid": self.pid}  # everything a restart needs, in memory (cell) order
         self.fluid, self.box = FluidTerms(self), ShearBox(self)
