@@ -46,27 +46,30 @@ class InterfaceTerms:
 
     @ti.kernel
     def colour_gradient(self):
-        """grad c, normal and area of every fluid particle; compacts those with a normal."""
+        """grad c, normal and area of the fluid particles with another phase in reach (the grid's `near`
+        list; every other particle has grad c = 0); compacts those with a normal."""
         s, nb = self.s, self.s.grid
         self.n_members[None] = 0
         threshold = NORMAL_THRESHOLD / s.numerics.h
         for i in range(s.n):
-            g = ti.Vector.zero(s.real, s.dim)
-            if s.kind[i] == FLUID:
-                vi2, rho_i, ph = s.vol[i] ** 2, s.rho[i], s.phase[i]
-                for k in range(nb.count[i]):
-                    j, img, r = nb.pair(i, k)
-                    if s.kind[j] == FLUID and s.phase[j] != ph:
-                        dist = r.norm()
-                        c_ij = rho_i / (rho_i + s.rho[j])
-                        g += (vi2 + s.vol[j] ** 2) * c_ij * s.kernel.dw_dr(dist) / dist * r
-                g /= s.vol[i]
-            mag = g.norm()
-            self.grad_c[i] = g
+            self.grad_c[i] = ti.Vector.zero(s.real, s.dim)
             self.has_normal[i] = 0
             self.area[i] = 0.0
             self.curvature[i] = 0.0
             self.normal[i] = ti.Vector.zero(s.real, s.dim)
+        for m in range(nb.n_near[None]):
+            i = nb.near[m]
+            g = ti.Vector.zero(s.real, s.dim)
+            vi2, rho_i, ph = s.vol[i] ** 2, s.rho[i], s.phase[i]
+            for k in range(nb.count[i]):
+                j, img, r = nb.pair(i, k)
+                if s.kind[j] == FLUID and s.phase[j] != ph:
+                    dist = r.norm()
+                    c_ij = rho_i / (rho_i + s.rho[j])
+                    g += (vi2 + s.vol[j] ** 2) * c_ij * s.kernel.dw_dr(dist) / dist * r
+            g /= s.vol[i]
+            mag = g.norm()
+            self.grad_c[i] = g
             if mag > threshold:
                 self.has_normal[i] = 1
                 self.normal[i] = g / mag

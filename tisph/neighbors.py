@@ -13,7 +13,9 @@
   (paper IV.A: symmetric planes in y). The row capacity is derived from the lattice neighbour count with a
   factor of two; a row that would overflow stops the run loudly (`NeighbourOverflow`), it never drops one.
 - The same pass sums the kernel over each fluid particle's list, sum_j W_ij + W(0) (the number density of
-  (P7) in fluid.py), when the grid is given the kernel: the candidates' distances are at hand there.
+  (P7) in fluid.py), when the grid is given the kernel: the candidates' distances are at hand there. Given
+  a colour field (the phase), it also compacts the fluid particles that have a fluid neighbour of another
+  colour into `near` (the only ones with a nonzero colour gradient, interface.py).
 """
 
 import math
@@ -62,10 +64,10 @@ def row_capacity(dim: int, support: float, dx: float) -> int:
 
 @ti.data_oriented
 class NeighbourGrid:
-    def __init__(self, dim, n, lo, hi, axes, support, wall_thickness, dx, x, kind, kernel=None):
+    def __init__(self, dim, n, lo, hi, axes, support, wall_thickness, dx, x, kind, kernel=None, colour=None):
         self.dim, self.n, self.axes, self.support = dim, n, tuple(axes), support
-        self.x, self.kind, self.kernel = x, kind, kernel
-        self.sums_kernel = kernel is not None
+        self.x, self.kind, self.kernel, self.colour = x, kind, kernel, colour
+        self.sums_kernel, self.finds_near = kernel is not None, colour is not None
         self.lo, self.hi = [float(v) for v in lo], [float(v) for v in hi]
         self.length = [h - l for l, h in zip(self.lo, self.hi)]
         self.periodic = tuple(m == "periodic" for m in axes)
@@ -88,6 +90,8 @@ class NeighbourGrid:
         self.entries = ti.field(ti.i32, (n, self.capacity))
         self.max_count = ti.field(ti.i32, ())
         self.kernel_sum = ti.field(x.dtype, n) if kernel is not None else None  # W(0) + sum_j W_ij (fluid)
+        self.near = ti.field(ti.i32, n) if colour is not None else None  # compacted: another colour in reach
+        self.n_near = ti.field(ti.i32, ())
         self.sorted_fields = []  # (field, scratch) pairs permuted together with the positions
 
     def register(self, *fields):
@@ -212,8 +216,9 @@ class NeighbourGrid:
     @ti.kernel
     def _build(self):
         self.max_count[None] = 0
+        self.n_near[None] = 0
         for i in range(self.n):
-            n_i, w_sum = 0, 0.0
+            n_i, w_sum, other = 0, 0.0, 0
             wall_i = self.kind[i] == WALL
             for img in range(3 if ti.static(self.mirror_axis >= 0) else 1):  # runtime loops: compact kernels
                 p = self.image(self.x[i], img)  # |x_i - image(x_j)| = |image(x_i) - x_j|
@@ -221,18 +226,22 @@ class NeighbourGrid:
                 if ti.static(self.mirror_axis >= 0):
                     near = img == 0 or abs(p[self.mirror_axis] - self.x[i][self.mirror_axis]) < 2.0 * self.support
                 if near:
-                    n_i, w_sum = self._scan(i, p, img, n_i, w_sum, wall_i)
+                    n_i, w_sum, other = self._scan(i, p, img, n_i, w_sum, other, wall_i)
             self.count[i] = ti.min(n_i, self.capacity)
             if ti.static(self.sums_kernel):
-                if self.kind[i] == FLUID:
+                if not wall_i:
                     self.kernel_sum[i] = self.kernel.w(0.0) + w_sum
+            if ti.static(self.finds_near):
+                if other > 0 and not wall_i:
+                    self.near[ti.atomic_add(self.n_near[None], 1)] = i
             if n_i > self.max_count[None]:  # a plain read first: the atomic is rare, no cache-line ping-pong
                 ti.atomic_max(self.max_count[None], n_i)
 
     @ti.func
-    def _scan(self, i, p, img, n_i, w_sum, wall_i):
-        """Append the neighbours of p (x_i or its image img) to row i, in cell order then slot order, and
-        add their kernel values to w_sum (when the grid has the kernel).
+    def _scan(self, i, p, img, n_i, w_sum, other, wall_i):
+        """Append the neighbours of p (x_i or its image img) to row i, in cell order then slot order; add
+        their kernel values to w_sum (when the grid has the kernel) and count in `other` the fluid ones of
+        another colour (when it has the colour).
 
         When the last axis is not periodic, the cells along it within reach are adjacent in the sorted
         order, so they are scanned as one slot range: same candidates, same order, a fifth of the loops.
@@ -274,7 +283,10 @@ class NeighbourGrid:
                             n_i += 1
                             if ti.static(self.sums_kernel):
                                 w_sum += self.kernel.w(r.norm())
-        return n_i, w_sum
+                            if ti.static(self.finds_near):
+                                if self.kind[j] != WALL and self.colour[j] != self.colour[i]:
+                                    other += 1
+        return n_i, w_sum, other
 
     def build(self):
         self._build()

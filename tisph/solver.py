@@ -59,7 +59,8 @@ class Solver:
         self._allocate()
         wall_thickness = self._wall_layers() * setup.dx
         self.grid = NeighbourGrid(self.dim, self.n, setup.box_lo, setup.box_hi, setup.axes, numerics.support,
-                                  wall_thickness, setup.dx, self.x, self.kind, self.kernel)
+                                  wall_thickness, setup.dx, self.x, self.kind, self.kernel,
+                                  self.phase if self.surface_tension else None)
         self.state_fields = {"x": self.x, "v": self.v, "acc": self.acc, "phase": self.phase, "kind": self.kind,
                              "pid": self.pid}  # everything a restart needs, in memory (cell) order
         self.fluid, self.box = FluidTerms(self), ShearBox(self)
