@@ -14,14 +14,23 @@ from pathlib import Path
 import numpy as np
 
 from tisph.movie import open_mp4
-from tisph.params import InputError, parse_assignments
+from tisph.params import InputError, parse_assignments, parse_res
 from tisph.render import read_diagnostics
 from tisph.run import EXIT_INPUT, RunRequest, run
+
+
+def _res(text: str):
+    """--res: a number of particles per R, 12.5 allowed (an int when whole, so labels print res 10)."""
+    try:
+        return parse_res(text, "R")
+    except InputError as err:
+        raise argparse.ArgumentTypeError(str(err).removeprefix("--res ")) from None
+
 
 # options a demo can ask for: name -> (argparse keywords without the default, help with {default})
 OPTIONS = {
     "dim": (dict(type=int), "2 (the paper's x-z plane) or 3 (default {default})"),
-    "res": (dict(type=int), "particles per drop radius R (default {default})"),
+    "res": (dict(type=_res), "particles per drop radius R (default {default})"),
     "t-end": (dict(type=float), "end time in units of 1/G (default {default})"),
     "frames": (dict(type=int), "frames over [0, t_end] for the movie (default {default})"),
     "max-steps": (dict(type=int), "stop each run after this many steps (for quick checks)"),

@@ -28,7 +28,6 @@ import numpy as np  # noqa: E402
 import _common  # noqa: E402
 from tisph import Simulation  # noqa: E402
 from tisph.params import InputError  # noqa: E402
-from tisph.kernel import SUPPORT  # noqa: E402
 from tisph.progress import Progress  # noqa: E402
 from tisph.scenes.couette import startup_profile  # noqa: E402
 
@@ -140,7 +139,7 @@ def laplace(args, overrides, out) -> dict:
     fluid = snap["kind"] == 0
     r = np.linalg.norm(snap["x"][fluid], axis=1)
     p = snap["p"][fluid]
-    band = SUPPORT * sim.solver.numerics.h
+    band = sim.solver.numerics.support
     p_out = p[r > 1 + band].mean()
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100)
     drop = snap["phase"][fluid] == 1

@@ -17,7 +17,8 @@ class ArgumentParser(argparse.ArgumentParser):
 
 def add_run_arguments(p: argparse.ArgumentParser):
     p.add_argument("--dim", type=int, default=None, help="2 (the paper's x-z plane, default) or 3")
-    p.add_argument("--res", type=int, default=None, help="particles per reference length (per R for drop scenes)")
+    p.add_argument("--res", default=None,  # a string: prepare() parses it and names the scene's unit if it is bad
+                   help="particles per reference length (per R for drop scenes), e.g. 10 or 12.5")
     p.add_argument("--t-end", type=float, default=None, help="end time (in units of 1/G)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene parameter (repeatable)")
     p.add_argument("--arch", default=None, help="Taichi backend: cpu (default), cuda, vulkan or metal")

@@ -84,6 +84,25 @@ class ParamSet:
         return values
 
 
+RES_RANGE = (2, 400)  # --res: particles per reference length; fractional allowed (PySPH's rod case: R/dx = 12.5)
+
+
+def parse_res(value, per: str = "reference length"):
+    """--res (a number, a numeric string from the command line) checked against RES_RANGE: an int when it is
+    whole (so res 10 gives the same dx and prints as 10, not 10.0), else a float. Raises InputError."""
+    lo, hi = RES_RANGE
+    bad = InputError(f"--res {value}: allowed a number of particles per {per} in [{lo}, {hi}]")
+    if isinstance(value, bool):
+        raise bad
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise bad from None
+    if not lo <= number <= hi:  # also rejects nan and inf
+        raise bad
+    return int(number) if number.is_integer() else number
+
+
 def parse_assignments(items) -> dict:
     """Turn ['Ca=0.3', 'Re=1'] into {'Ca': '0.3', 'Re': '1'}."""
     out = {}

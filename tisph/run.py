@@ -22,7 +22,8 @@ from . import checkpoint, io
 from .movie import FrameWriter
 from .neighbors import DomainError, NeighbourOverflow
 from .numerics import derive
-from .params import InputError
+from .memory import check_memory
+from .params import InputError, parse_res
 from .gui import check_display
 from .live import LiveFile, LiveParameters, parse_live
 from .presets import apply_preset
@@ -40,7 +41,7 @@ class RunRequest:
     scene: str | None = None  # may come from the preset
     preset: str | None = None
     dim: int = 2
-    res: int | None = None
+    res: int | float | None = None  # particles per reference length (the command line's string is parsed too)
     t_end: float | None = None
     overrides: dict = field(default_factory=dict)
     arch: str = "cpu"
@@ -85,14 +86,17 @@ def prepare(req: RunRequest) -> Prepared:
         raise InputError(f"--dim {req.dim}: scene {scene.name} runs in dimension {' or '.join(map(str, scene.dims))}")
     req.res = scene.default_res if req.res is None else req.res
     req.t_end = scene.default_t_end if req.t_end is None else req.t_end
-    if not isinstance(req.res, int) or not 2 <= req.res <= 400:
-        raise InputError(f"--res {req.res}: allowed a whole number of particles per {scene.reference_length} in [2, 400]")
+    req.res = parse_res(req.res, scene.reference_length)  # an int when whole: res 10 runs (and prints) as before
     if not req.t_end > 0:
         raise InputError(f"--t-end {req.t_end}: allowed a positive end time")
     if req.arch not in ARCHS:
         raise InputError(f"--arch {req.arch}: allowed one of {', '.join(ARCHS)}")
     if req.precision not in PRECISIONS:
         raise InputError(f"--precision {req.precision}: allowed one of {', '.join(PRECISIONS)}")
+    if req.arch == "vulkan" and req.precision == "f64":  # tests/test_vulkan.py has the reproducer
+        raise InputError("--arch vulkan --precision f64: not supported: Taichi 1.7's SPIR-V backend packs f64 fields "
+                         "without 8-byte alignment (they overwrite neighbouring fields) and has no f64 pow or exp; use "
+                         "--precision f32 on vulkan, or f64 on cpu or cuda")
     if req.max_steps is not None and req.max_steps < 1:
         raise InputError(f"--max-steps {req.max_steps}: allowed a whole number >= 1")
     if not isinstance(req.frames, int) or req.frames < 0:
@@ -108,6 +112,7 @@ def prepare(req: RunRequest) -> Prepared:
     if live_file and not req.resume:
         initial_live = parse_live(scene, live_file.read())
     values = scene.resolve({**req.overrides, **initial_live})
+    check_memory(scene, values, req.dim, req.res, req.arch, req.precision)  # before any particle array exists
     setup = scene.build(values, req.dim, req.res)
     numerics = derive(setup, values["dt_factor"], values["density_variation"])
     out = Path(req.out or f"runs/{scene.name}-{req.dim}d")

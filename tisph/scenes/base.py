@@ -1,14 +1,18 @@
 """What every scene shares: numerical parameters, box geometry, and the interface the runner uses."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..kernel import SUPPORT
+from ..kernel import KERNELS, SUPPORT_FACTOR
 from ..params import InputError, Param, ParamSet
 from ..setup import FLUID, WALL, Setup, lattice, wall_layers
 
 NUMERICAL = (
     Param("h_factor", 1.0, "-", "smoothing length h / particle spacing dx", 1.0, 2.0),
+    Param("kernel", "quintic", "-", "smoothing kernel (kernel.py): the paper's quintic spline (support 3h) or "
+          "Wendland C2 / C4 (support 2h: at h_factor 1.5 they reach as far as the quintic at 1)", choices=KERNELS),
     Param("dt_factor", 1.0, "-", "safety factor on the adaptive time step", 0.05, 1.5),
     Param("density_variation", 0.01, "-", "admissible density variation delta of the sound-speed analysis",
           0.001, 0.05),
@@ -41,8 +45,20 @@ class Scene:
     def resolve(self, overrides: dict) -> dict:
         return self.params.resolve(overrides)
 
-    def build(self, values: dict, dim: int, res: int) -> Setup:
+    def build(self, values: dict, dim: int, res: float) -> Setup:
         raise NotImplementedError
+
+    def estimate_particles(self, values: dict, dim: int, res: float) -> int:
+        """The number of particles build() creates, from the geometry alone (no arrays; memory.py checks it
+        before building): the lattice of box_bounds with wall_layer_count layers at both z ends. Scenes with
+        another box override it."""
+        lo, hi = box_bounds(values, dim)
+        return lattice_count(lo, hi, 1.0 / res, wall_layer_count(values))
+
+    def interface_options(self, values: dict) -> tuple[bool, bool]:
+        """(surface tension, surfactant): whether the solver will allocate InterfaceTerms and SurfactantTerms
+        (for the memory estimate). Both by default, an upper bound; scenes that know better override it."""
+        return True, True
 
     def columns(self, sim, values: dict, snap: dict) -> dict:
         """Scene-specific diagnostics at an output time (one row of diagnostics.csv); snap is the output's
@@ -67,7 +83,7 @@ def box_bounds(values: dict, dim: int, scale: float = 1.0):
 
 def check_resolution(values: dict, lo, hi, dx: float, periodic_axes):
     """Box lengths must be whole numbers of dx, and periodic lengths at least 3 kernel supports."""
-    support = SUPPORT * values["h_factor"] * dx
+    support = support_in_dx(values) * dx
     names = ("Lx", "Lz") if len(lo) == 2 else ("Lx", "Ly", "Lz")
     for a, name in enumerate(names):
         length = hi[a] - lo[a]
@@ -77,7 +93,7 @@ def check_resolution(values: dict, lo, hi, dx: float, periodic_axes):
                              f"dx = {dx:g}: choose --res so that {name} * res is an integer")
         if a in periodic_axes and length < 3 * support:
             raise InputError(f"parameter '{name}' = {length:g} is too short for the kernel: a periodic length "
-                             f"needs at least 3 supports (3h = {support:g} each); raise --res or {name}")
+                             f"needs at least 3 kernel supports ({support:g} each); raise --res or {name}")
 
 
 def fill_box(lo, hi, dx, layers: int, walls: bool):
@@ -90,6 +106,18 @@ def fill_box(lo, hi, dx, layers: int, walls: bool):
     return np.concatenate([fluid, wall]), kind
 
 
-def wall_layer_count(h_factor: float) -> int:
-    """Enough dummy layers to fill the kernel support 3h."""
-    return int(np.ceil(SUPPORT * h_factor - 1e-9))
+def lattice_count(lo, hi, dx: float, layers: int = 0) -> int:
+    """len() of fill_box(lo, hi, dx, layers, walls=layers > 0), without building it: the same per-axis counts
+    as setup.lattice, plus `layers` wall layers at both z ends spanning the other axes (Python ints: exact)."""
+    cells = [int(round((hi[a] - lo[a]) / dx)) for a in range(len(lo))]
+    return math.prod(cells) + 2 * layers * math.prod(cells[:-1])
+
+
+def support_in_dx(values: dict) -> float:
+    """The kernel support radius in units of dx (3 h_factor for the quintic, 2 h_factor for Wendland)."""
+    return SUPPORT_FACTOR[values["kernel"]] * values["h_factor"]
+
+
+def wall_layer_count(values: dict) -> int:
+    """Enough dummy layers to fill the kernel support."""
+    return int(np.ceil(support_in_dx(values) - 1e-9))

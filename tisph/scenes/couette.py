@@ -50,15 +50,18 @@ class Couette(Scene):
         lo, hi = box_bounds(values, dim)
         axes = shear_box_axes(values, dim)
         check_resolution(values, lo, hi, dx, periodic_axes=[a for a, m in enumerate(axes) if m == "periodic"])
-        x, kind = fill_box(lo, hi, dx, wall_layer_count(values["h_factor"]), walls=True)
+        x, kind = fill_box(lo, hi, dx, wall_layer_count(values), walls=True)
         eta = 1.0 / values["Re"]
         layered = values["viscosity_ratio"] != 1.0
         phase = ((x[:, -1] > 0) & layered).astype(int)
         phases = (Phase(1.0, eta), Phase(1.0, eta * values["viscosity_ratio"])) if layered else (Phase(1.0, eta),)
         u_wall = values["Lz"] / 2  # G = 1
-        return Setup(dim=dim, dx=dx, h_factor=values["h_factor"], box_lo=lo, box_hi=hi,
+        return Setup(dim=dim, dx=dx, h_factor=values["h_factor"], kernel=values["kernel"], box_lo=lo, box_hi=hi,
                      axes=axes, x=x, phase=phase, kind=kind, phases=phases,
                      u_wall=u_wall, velocity_scale=u_wall, length_scale=values["Lz"])
+
+    def interface_options(self, values):
+        return False, False  # no drop: no surface tension
 
     def exact(self, sim, z):
         st = sim.setup

@@ -1,7 +1,7 @@
 """Drops at rest and oscillating in a fully periodic box, and the drop diagnostics all drop scenes share.
 
 Units: R = 1, rho_bulk = 1, alpha = 1; the Laplace number La = alpha rho R / eta^2 sets the viscosity.
-Exact references (physics.md section 5): Laplace jump alpha/R (2D), 2 alpha/R (3D);
+Exact references (docs/equations.md, A): Laplace jump alpha/R (2D), 2 alpha/R (3D);
 mode-n capillary oscillation: 2D omega^2 = n (n^2 - 1) alpha / ((rho_d + rho_b) R^3),
 3D omega^2 = n (n - 1) (n + 1) (n + 2) alpha / (((n + 1) rho_d + n rho_b) R^3) (Lamb 1932, inviscid).
 A drop in another viscous liquid oscillates markedly slower than that: the tangential velocity of the two
@@ -14,10 +14,9 @@ import math
 import numpy as np
 
 from .. import diagnostics
-from ..kernel import SUPPORT
 from ..params import InputError, Param
 from ..setup import FLUID, Phase, Setup
-from .base import Scene, check_resolution, fill_box, with_numerics
+from .base import Scene, check_resolution, fill_box, lattice_count, support_in_dx, with_numerics
 
 def rest_params(La: float = 100.0, box: float = 4.0) -> tuple:
     """The parameters of a drop in a periodic box, with scene-specific defaults for La and box."""
@@ -122,7 +121,7 @@ def laplace_jump(sim, snap: dict) -> float:
     fluid = snap["kind"] == FLUID
     r = np.linalg.norm(snap["x"][fluid], axis=1)
     p = snap["p"][fluid]
-    band = SUPPORT * sim.numerics.h
+    band = sim.numerics.support
     return float(p[r < 1.0 - band].mean() - p[r > 1.0 + band].mean())
 
 
@@ -141,7 +140,7 @@ class DropAtRest(Scene):
         lo, hi = -np.full(dim, half), np.full(dim, half)
         check_resolution({"Lx": values["box"], "Ly": values["box"], "Lz": values["box"], **values},
                          lo, hi, dx, periodic_axes=range(dim))
-        if values["box"] <= 2.0 + 2 * SUPPORT * values["h_factor"] * dx:
+        if values["box"] <= 2.0 + 2 * support_in_dx(values) * dx:
             raise InputError(f"parameter 'box' = {values['box']:g} must exceed the drop diameter 2 plus two "
                              "kernel supports")
         x, kind = fill_box(lo, hi, dx, 0, walls=False)
@@ -150,9 +149,17 @@ class DropAtRest(Scene):
         phases = (Phase(1.0, eta_b),
                   Phase(values["density_ratio"], eta_b * values["viscosity_ratio"], pressure=dim - 1.0))
         rho_min = min(1.0, values["density_ratio"])
-        return Setup(dim=dim, dx=dx, h_factor=values["h_factor"], box_lo=lo, box_hi=hi, axes=("periodic",) * dim,
+        return Setup(dim=dim, dx=dx, h_factor=values["h_factor"], kernel=values["kernel"], box_lo=lo, box_hi=hi,
+                     axes=("periodic",) * dim,
                      x=x, phase=phase, kind=kind, phases=phases, alpha=1.0,
                      velocity_scale=math.sqrt(1.0 / rho_min), length_scale=1.0, capillary_pressure=dim - 1.0)
+
+    def estimate_particles(self, values, dim, res):
+        half = values["box"] / 2
+        return lattice_count(-np.full(dim, half), np.full(dim, half), 1.0 / res)  # no walls
+
+    def interface_options(self, values):
+        return True, False
 
 
 class StaticDrop(DropAtRest):

@@ -11,8 +11,8 @@ from ..params import InputError, Param
 from ..setup import FLUID, Phase, Setup
 from .drops import drop_columns
 from .surfactant_params import SURFACTANT_PARAMS, surfactant_model
-from .base import (Y_BOUNDARY, Scene, box_bounds, check_resolution, fill_box, shear_box_axes, wall_layer_count,
-                   with_numerics)
+from .base import (Y_BOUNDARY, Scene, box_bounds, check_resolution, fill_box, lattice_count, shear_box_axes,
+                   wall_layer_count, with_numerics)
 
 DROP_PARAMS = (
     Param("Ca", 0.2, "-", "capillary number G eta R / alpha (P12)", 0.01, 5.0, live=True),
@@ -47,7 +47,7 @@ class ShearDrop(Scene):
                 raise InputError("parameter 'half_y' = true needs 'y_boundary' = mirror")
             lo[1] = 0.0
         check_resolution(values, lo, hi, dx, periodic_axes=[a for a, m in enumerate(axes) if m == "periodic"])
-        x, kind = fill_box(lo, hi, dx, wall_layer_count(values["h_factor"]), walls=True)
+        x, kind = fill_box(lo, hi, dx, wall_layer_count(values), walls=True)
         phase = ((kind == FLUID) & (np.linalg.norm(x, axis=1) < 1.0)).astype(int)
         eta_b = 1.0 / values["Re"]
         alpha = eta_b / values["Ca"]
@@ -56,9 +56,19 @@ class ShearDrop(Scene):
         phases = (Phase(1.0, eta_b), Phase(values["density_ratio"], eta_b * values["viscosity_ratio"],
                                              pressure=(dim - 1) * alpha))
         u_inf = values["Lz"] / 2
-        return Setup(dim=dim, dx=dx, h_factor=values["h_factor"], box_lo=lo, box_hi=hi, axes=axes, x=x,
+        return Setup(dim=dim, dx=dx, h_factor=values["h_factor"], kernel=values["kernel"], box_lo=lo, box_hi=hi,
+                     axes=axes, x=x,
                      phase=phase, kind=kind, phases=phases, u_wall=u_inf, alpha=alpha, velocity_scale=u_inf,
                      length_scale=1.0, capillary_pressure=(dim - 1) * alpha_max, surfactant=model)
+
+    def estimate_particles(self, values, dim, res):
+        lo, hi = box_bounds(values, dim)
+        if values["half_y"] and dim == 3:
+            lo[1] = 0.0
+        return lattice_count(lo, hi, 1.0 / res, wall_layer_count(values))
+
+    def interface_options(self, values):
+        return True, values["gamma0"] > 0.0  # surfactant_model: None for a clean interface
 
     def columns(self, sim, values, snap):
         return drop_columns(sim, snap)

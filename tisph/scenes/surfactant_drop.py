@@ -1,4 +1,4 @@
-"""Surface diffusion of insoluble surfactant on a drop at rest (paper P6, P11; physics.md section 5).
+"""Surface diffusion of insoluble surfactant on a drop at rest (paper P6, P11; docs/equations.md, A).
 
 Gamma = Gamma0 + A cos(k theta) on a circle (2D) or Gamma0 + A P_l(cos theta) on a sphere (3D, axisymmetric
 about x) decays as exp(-k^2 D_s t / R^2) or exp(-l (l + 1) D_s t / R^2). beta = 0: alpha stays uniform, so
@@ -44,6 +44,9 @@ class SurfactantDiffusion(DropAtRest):
                                            normal_diffusivity=values["D_n_ratio"] * d_s, alpha_hat=setup.alpha)
         setup.gamma_init = values["gamma0"] + values["amplitude"] * mode_shape(setup.x, values["mode"])
         return setup
+
+    def interface_options(self, values):
+        return True, True
 
     def decay_rate_exact(self, dim, values):
         k = values["mode"]

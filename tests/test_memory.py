@@ -1,0 +1,168 @@
+"""The memory check (tisph/memory.py): particle counts before building, bytes per particle, the refusal."""
+import math
+
+import numpy as np
+import pytest
+
+from tisph import memory
+from tisph.params import InputError
+from tisph.scenes import SCENES
+
+# (scene, dim, res, overrides): every scene in 2D and 3D at a small res, plus the geometry options
+COUNT_CASES = [(name, dim, 10 if name == "couette" else 5, {}) for name in SCENES for dim in (2, 3)] + [
+    ("shear_drop", 3, 4, {"half_y": "true"}),
+    ("shear_drop", 2, 5, {"h_factor": "1.5"}),  # 5 wall layers
+    ("shear_drop", 3, 4, {"Lx": "5", "Ly": "3", "Lz": "2.5", "h_factor": "1.3"}),
+    ("shear_drop", 2, 12.5, {}),  # fractional res: 8R x 4R is 100 x 50 spacings
+    ("static_drop", 3, 12.5, {}),
+    ("couette", 3, 10, {"y_boundary": "periodic", "Lz": "2"}),
+    ("oscillating_drop", 2, 4, {"box": "7"}),
+]
+
+
+@pytest.mark.parametrize("name, dim, res, overrides", COUNT_CASES)
+def test_estimate_particles_is_the_built_count(name, dim, res, overrides):
+    scene = SCENES[name]
+    values = scene.resolve(overrides)
+    assert scene.estimate_particles(values, dim, res) == len(scene.build(values, dim, res).x)
+
+
+def field_bytes(obj, seen=None) -> list:
+    """(shape, bytes) of every Taichi field reachable from a solver's attributes (its terms, grid, scratch)."""
+    from taichi.lang.field import Field
+    from taichi.lang.matrix import MatrixField
+    from taichi.lang.util import to_numpy_type
+
+    seen = set() if seen is None else seen
+    if id(obj) in seen:
+        return []
+    seen.add(id(obj))
+    if isinstance(obj, Field):
+        if not obj.shape:  # 0-D (struct) fields: scalars
+            return []
+        size = math.prod(obj.shape) * (obj.n * obj.m if isinstance(obj, MatrixField) else 1)
+        return [(obj.shape, size * np.dtype(to_numpy_type(obj.dtype)).itemsize)]
+    if isinstance(obj, (list, tuple)):
+        items = obj
+    elif isinstance(obj, dict):
+        items = obj.values()
+    elif type(obj).__module__.startswith("tisph.") and hasattr(obj, "__dict__"):
+        items = vars(obj).values()
+    else:
+        return []
+    return [entry for item in items for entry in field_bytes(item, seen)]
+
+
+def table_bytes(dim, precision, capacity, surface_tension, surfactant, memory_kind="fields"):
+    """Bytes per particle of the TABLE rows of one kind, without the cell tables."""
+    sizes = {"real": memory.PRECISION_BYTES[precision], **memory.UNIT_BYTES}
+    on = {"": True, "st": surface_tension, "sf": surfactant}
+    total = 0
+    for kind, when, unit, count, _ in memory.TABLE:
+        if kind != memory_kind or not on[when] or count == "cells":
+            continue
+        total += (capacity if count == "capacity" else count[0] + count[1] * dim) * sizes[unit]
+    return total
+
+
+# (scene, dim, res, overrides, precision, surface tension, surfactant)
+SOLVER_CASES = [
+    ("couette", 2, 10, {}, "f64", False, False),
+    ("surfactant_diffusion", 2, 5, {}, "f32", True, True),
+    ("static_drop", 3, 5, {}, "f64", True, False),
+    ("shear_drop", 3, 4, {"half_y": "true", "gamma0": "1"}, "f64", True, True),
+]
+
+
+@pytest.mark.parametrize("name, dim, res, overrides, precision, st, sf", SOLVER_CASES)
+def test_bytes_per_particle_match_the_solver_fields(monkeypatch, name, dim, res, overrides, precision, st, sf):
+    """The fields rows of TABLE are the per-particle fields a real Solver allocates, byte for byte; the cell
+    tables stay below their row; the whole estimate is the fields plus the numpy part. The solver's kernels
+    are not needed for its allocations, so they are skipped (no compilation: the test takes seconds)."""
+    from tisph.numerics import derive
+    from tisph.solver import Solver, init_taichi
+    from tisph.surfactant import SurfactantTerms
+
+    init_taichi("cpu", precision)  # a fresh runtime: no field of an earlier test is touched
+    monkeypatch.setattr(Solver, "refresh", lambda self: None)
+    monkeypatch.setattr(Solver, "_read_flags", lambda self: np.zeros(4))
+    monkeypatch.setattr(SurfactantTerms, "seed", lambda self, gamma: None)
+    scene = SCENES[name]
+    values = scene.resolve(overrides)
+    setup = scene.build(values, dim, res)
+    sim = Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]))
+    n = sim.n
+    assert (sim.surface_tension, sim.has_surfactant) == (st, sf) == scene.interface_options(values)
+    fields = field_bytes(sim)
+    per_particle = sum(b for shape, b in fields if shape[0] == n)
+    assert per_particle == n * table_bytes(dim, precision, sim.grid.capacity, st, sf), \
+        "a per-particle field was added or removed: update memory.TABLE"
+    cells = sum(b for shape, b in fields if shape[0] != n)  # cell_count, cell_start, prefix-sum blocks
+    cell_row = n * 2 * 2 * (memory.CELLS_PER_SUPPORT * setup.dx / sim.numerics.support) ** dim * 4
+    assert cells <= cell_row, (cells, cell_row)
+    est = memory.estimate(scene, values, dim, res, precision)
+    assert est.particles == n
+    assert est.fields == pytest.approx(per_particle + cell_row, rel=1e-9)
+    assert est.host - memory.PROCESS_BYTES == pytest.approx(n * table_bytes(dim, precision, 0, st, sf, "host"))
+
+
+def test_per_particle_sizes():
+    """The neighbour table dominates: 3D f64 with surface tension ~1.7 kB per particle, 2D ~0.87 kB; f32 and
+    no surface tension need less."""
+    def per(dim, precision="f64", st=True, sf=False):
+        dx = 0.1
+        cap = memory.row_capacity(dim, 3.0 * dx, dx)
+        b = memory.bytes_per_particle(dim, precision, cap, 3.0, st, sf)
+        return b["fields"] + b["host"]
+
+    assert memory.row_capacity(2, 0.3, 0.1) == 72 and memory.row_capacity(3, 0.3, 0.1) == 242
+    assert 1600 < per(3) < 1800 and 800 < per(2) < 950
+    assert per(3, "f32") < per(3) and per(3, st=False) < per(3) < per(3, sf=True)
+
+
+def test_res_400_in_3d_is_refused_with_the_estimate_and_the_memory():
+    scene = SCENES["shear_drop"]
+    values = scene.resolve({})
+    est = memory.estimate(scene, values, 3, 400)
+    assert est.particles == 3200 * 1600 * 1600 + 2 * 3 * 3200 * 1600  # lattice + 3 wall layers at both ends
+    with pytest.raises(InputError) as err:
+        memory.check_memory(scene, values, 3, 400, available=int(22.9e9))
+    assert str(err.value) == (f"--res 400 in 3D needs about {memory.format_bytes(est.needed())} (8.2e9 particles) "
+                              "but 22.9 GB of memory is available: lower --res or the box size")
+    assert est.needed() > 1e13  # ~14 TB
+    with pytest.raises(InputError, match=r"of host memory \(8\.2e9 particles; the cuda device memory is not "
+                                         r"checked\) but 22\.9 GB"):
+        memory.check_memory(scene, values, 3, 400, "cuda", available=int(22.9e9))
+    assert est.needed("cuda") < est.needed("cpu") == est.needed("metal")
+
+
+def test_check_memory_limit_and_unknown_memory(monkeypatch):
+    scene = SCENES["static_drop"]
+    values = scene.resolve({})
+    need = memory.estimate(scene, values, 2, 20).needed()
+    memory.check_memory(scene, values, 2, 20, available=math.ceil(need / memory.LIMIT) + 1)
+    with pytest.raises(InputError, match="--res 20 in 2D needs about"):
+        memory.check_memory(scene, values, 2, 20, available=int(need / memory.LIMIT) - 1)
+    assert memory.available_bytes() > 0  # Linux: /proc/meminfo
+    monkeypatch.setattr(memory, "available_bytes", lambda: None)
+    memory.check_memory(scene, values, 3, 400)  # memory unknown: nothing is checked
+
+
+def test_prepare_refuses_before_building(monkeypatch):
+    """run.prepare() checks the memory before scene.build(): the refused run never builds a particle array."""
+    from tisph.run import RunRequest, prepare
+    from tisph.scenes.shear_drop import ShearDrop
+
+    def no_build(self, values, dim, res):
+        raise AssertionError("build() called")
+
+    monkeypatch.setattr(ShearDrop, "build", no_build)
+    with pytest.raises(InputError, match=r"^--res 400 in 3D needs about .* TB \(8\.2e9 particles\)"):
+        prepare(RunRequest(scene="shear_drop", dim=3, res=400, out="unused"))
+
+
+def test_formats():
+    assert memory.format_bytes(2.1e12) == "2.1 TB" and memory.format_bytes(22.9e9) == "22.9 GB"
+    assert memory.format_bytes(512e6) == "512.0 MB" and memory.format_bytes(12) == "12 B"
+    assert memory.format_count(8_222_720_000) == "8.2e9" and memory.format_count(9_960_000) == "1.0e7"
+    assert memory.format_count(147200) == "147200"
