@@ -10,9 +10,19 @@ cells along a non-periodic last axis as one slot range, as the solver's list bui
 candidates inside the support, with the minimum image on periodic axes; no neighbour lists, no mirror
 images, no kinds. It is the cheapest density the solver's data structure allows: the unit of cost.
 
-    python benchmarks/throughput.py [--quick] [--arch cpu|cuda] [--out DIR]
+Sections (--sections, default all):
+  main     2D / 3D x f32 / f64 x {core, surface tension, surfactant}, quintic kernel, all threads;
+  kernels  3D f64 clean drop with each kernel (quintic h = dx; Wendland C2 and C4 at h = 1.2 and 1.5 dx);
+  scaling  3D f64 core and surfactant steps with TI_CPU_MAX_NUM_THREADS = 1 against 2 (parallel efficiency);
+  pysph    3D plain WCSPH on one fully periodic single-phase lattice (65 536 particles): tisph's step, the
+           bare density pass and PySPH's WCSPHScheme (benchmarks/pysph_wcsph3d.py, run with the Python of a
+           separate PySPH environment: --pysph-python, default /work/pysph-venv/bin/python) on the same
+           positions, one after the other in this run.
 
-Writes DIR/throughput.json and DIR/throughput.png (default DIR = benchmarks/results).
+    python benchmarks/throughput.py [--quick] [--arch cpu|cuda] [--out DIR] [--sections main,kernels,...]
+
+Writes DIR/throughput.json and DIR/throughput.png (default DIR = benchmarks/results). Timings are wall
+clock: take them on a quiet machine (the JSON records the load average at start and end).
 """
 from __future__ import annotations
 
@@ -36,14 +46,43 @@ TERMS = {
     "core": ("couette", {"Lx": 8.0, "Ly": 4.0, "Lz": 4.0}),
     "surface_tension": ("shear_drop", {}),
     "surfactant": ("shear_drop", {"gamma0": 1.0}),
+    "plain_periodic": (None, {}),  # single phase, fully periodic 8 x 4 x 4 box: the PySPH comparison
 }
 CONFIGS = [
     {"dim": d, "precision": prec, "terms": terms, "res": 25 if d == 2 else 8}
-    for d in (2, 3) for prec in ("f32", "f64") for terms in TERMS
+    for d in (2, 3) for prec in ("f32", "f64") for terms in ("core", "surface_tension", "surfactant")
     if prec == "f64" or terms != "surfactant"  # surfactant mass conservation needs f64
 ]
-TARGET_RATIO, TARGET_2D = 3.0, 1.0e6
-PYSPH_2D = 535_000  # plain WCSPH 2D at 22 500 particles
+KERNEL_CONFIGS = [{"dim": 3, "precision": "f64", "terms": "surface_tension", "res": 8, "kernel": k, "h_factor": h}
+                  for k, h in (("quintic", 1.0), ("wendland_c2", 1.2), ("wendland_c2", 1.5), ("wendland_c4", 1.2),
+                               ("wendland_c4", 1.5))]
+SCALING_CONFIGS = [{"dim": 3, "precision": "f64", "terms": t, "res": 8, "threads": n}
+                   for t in ("core", "surfactant") for n in (1, 2)]
+PYSPH_CONFIG = {"dim": 3, "precision": "f64", "terms": "plain_periodic", "res": 8}
+SECTIONS = ("main", "kernels", "scaling", "pysph")
+TARGETS = {"ratio_max": 1.5, "particle_steps_per_s_2d_min": 1.0e6, "clean_3d_f64_min": 0.5e6,
+           "surfactant_3d_f64_min": 0.4e6, "thread_scaling_min": 1.8, "fluid_particles_3d_min": 60_000}
+PYSPH_PYTHON = "/work/pysph-venv/bin/python"
+
+
+def plain_periodic_setup(res, dim=3, h_factor=1.0, kernel="quintic"):
+    """One phase (rho0 = 1, eta = 0.1) on the cell-centred lattice of a fully periodic 8 x 4 (x 4) box, at rest
+    but for a small Taylor-Green-like velocity field (U = 0.1), so no pair is trivially zero."""
+    import numpy as np
+
+    from tisph.setup import FLUID, Phase, Setup, lattice
+
+    lengths = np.array([8.0, 4.0, 4.0][:dim])
+    lo, hi = -lengths / 2, lengths / 2
+    dx = 1.0 / res
+    x = lattice(lo, hi, dx)
+    k = 2 * np.pi / lengths
+    v = np.zeros_like(x)
+    v[:, 0] = 0.1 * np.sin(k[0] * x[:, 0]) * np.cos(k[-1] * x[:, -1])
+    v[:, -1] = -0.1 * k[0] / k[-1] * np.cos(k[0] * x[:, 0]) * np.sin(k[-1] * x[:, -1])
+    return Setup(dim=dim, dx=dx, h_factor=h_factor, box_lo=lo, box_hi=hi, axes=("periodic",) * dim, x=x,
+                 phase=np.zeros(len(x), int), kind=np.full(len(x), FLUID), phases=(Phase(1.0, 0.1),), v=v,
+                 velocity_scale=0.1, kernel=kernel)
 
 
 def build_solver(cfg, arch, profiler=False):
@@ -53,6 +92,10 @@ def build_solver(cfg, arch, profiler=False):
 
     init_taichi(arch, cfg["precision"], **({"kernel_profiler": True} if profiler else {}))
     scene_name, overrides = TERMS[cfg["terms"]]
+    overrides = {**overrides, **{k: cfg[k] for k in ("kernel", "h_factor") if k in cfg}}
+    if scene_name is None:
+        setup = plain_periodic_setup(cfg["res"], cfg["dim"], cfg.get("h_factor", 1.0), cfg.get("kernel", "quintic"))
+        return Solver(setup, derive(setup)), setup
     scene = SCENES[scene_name]
     values = scene.resolve(overrides)
     setup = scene.build(values, cfg["dim"], cfg["res"])
@@ -162,7 +205,7 @@ def measure(cfg, arch, quick):
     # the fastest round is the best estimate of an unloaded machine
     ratios = [a / b for a, b in zip(step_ms, pass_ms)]
     return {
-        **cfg, "arch": arch, "n_fluid": setup.n_fluid, "n_wall": setup.n_wall, "n_total": sim.n,
+        **cfg, "arch": arch, "backend": ti.lang.impl.current_cfg().arch.name, "n_fluid": setup.n_fluid, "n_wall": setup.n_wall, "n_total": sim.n,
         "neighbour_capacity": sim.grid.capacity, "max_neighbours": int(sim.grid.max_count[None]),
         "rounds": rounds, "steps_per_round": k_steps, "passes_per_round": m_pass,
         "ms_per_step": step, "ms_per_density_pass": dpass, "ratio_step_to_density_pass": step / dpass,
@@ -172,7 +215,8 @@ def measure(cfg, arch, quick):
         "particle_steps_per_s_best_round": setup.n_fluid / (min(step_ms) * 1e-3),
         "ms_per_step_rounds": step_ms, "ms_per_density_pass_rounds": pass_ms,
         "steps_done": sim.steps, "sim_time": sim.t, "density_error": float(sim.stats[None].density_error),
-        "bare_density_sum_w_dx_d": unit, "compile_and_warmup_s": compile_s,
+        "bare_density_sum_w_dx_d": unit, "compile_and_warmup_s": compile_s, "dt": sim.next_dt(),
+        "sound_speed": sim.numerics.c_max, "h": sim.numerics.h, "dx": setup.dx,
     }
 
 
@@ -240,6 +284,8 @@ def run_child(cfg, arch, quick, prof):
     cmd = [sys.executable, __file__, "--worker", json.dumps(cfg), "--arch", arch] + (["--quick"] if quick else [])
     cmd += ["--profile"] if prof else []
     env = dict(os.environ, TI_SKIP_VERSION_CHECK="ON")
+    if "threads" in cfg:
+        env["TI_CPU_MAX_NUM_THREADS"] = str(cfg["threads"])
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
     for line in proc.stdout.splitlines():
         if line.startswith("RESULT "):
@@ -247,22 +293,61 @@ def run_child(cfg, arch, quick, prof):
     raise RuntimeError(f"benchmark child failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
 
 
-def chart(results, path):
+def run_pysph(cfg, tisph_result, python, quick, work: Path) -> dict:
+    """PySPH's WCSPHScheme on the positions tisph ran (same lattice, velocities, h, sound speed; dt = 0.25 h/c0,
+    tisph's CFL limit at rest), in PySPH's own environment, with OpenMP on two threads and on one. Ghost
+    layers one support deep (--n-layers 1, the least that is correct: PySPH's default 2 only adds work)."""
+    import numpy as np
+
+    setup = plain_periodic_setup(cfg["res"], cfg["dim"])
+    positions = work / "pysph_positions.npz"
+    np.savez(positions, x=setup.x, v=setup.v, dx=setup.dx, h=tisph_result["h"], box_lo=setup.box_lo,
+             box_hi=setup.box_hi, rho0=1.0, c0=tisph_result["sound_speed"])
+    rows = []
+    for threads in (2, 1):
+        out = work / f"pysph_{threads}.json"
+        cmd = [python, str(ROOT / "benchmarks" / "pysph_wcsph3d.py"), "--positions", str(positions),
+               "--steps", "10" if quick else "30", "--openmp", "--threads", str(threads), "--n-layers", "1",
+               "--out", str(out)]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"PySPH run failed ({proc.returncode}):\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
+        rows.append(json.loads(out.read_text()) | {"omp_threads": threads})
+        out.unlink()
+    return {"runs": rows, "n": len(setup.x)}
+
+
+def label(r) -> str:
+    text = f"{r['dim']}D {r['precision']} {r['terms'].replace('_', ' ')}"
+    if "kernel" in r:
+        text += f" {r['kernel']} h={r['h_factor']:g}dx"
+    if "threads" in r:
+        text += f" {r['threads']} thread{'s' if r['threads'] > 1 else ''}"
+    return text
+
+
+def chart(record, path):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = [f"{r['dim']}D {r['precision']} {r['terms'].replace('_', ' ')}" for r in results]
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(14, 4.5))
+    results = record["main"] + record.get("kernels", [])
+    labels = [label(r) for r in results]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(15, 5))
     a1.bar(labels, [r["particle_steps_per_s"] / 1e6 for r in results], color="tab:blue")
-    a1.axhline(TARGET_2D / 1e6, ls="--", c="k", lw=1, label="2D target 1 M")
-    a1.axhline(PYSPH_2D / 1e6, ls=":", c="tab:red", lw=1, label="PySPH 2D 0.535 M")
+    for key, text, style in (("particle_steps_per_s_2d_min", "2D target", "--"), ("clean_3d_f64_min", "3D clean target", ":"),
+                             ("surfactant_3d_f64_min", "3D surfactant target", "-.")):
+        a1.axhline(TARGETS[key] / 1e6, ls=style, c="k", lw=1, label=f"{text} {TARGETS[key] / 1e6:g} M")
+    pysph = record.get("pysph")
+    if pysph:
+        best = max(run["particle_steps_per_s"] for run in pysph["pysph"]["runs"])
+        a1.axhline(best / 1e6, ls=":", c="tab:red", lw=1.5, label=f"PySPH WCSPH 3D {best / 1e6:.3f} M (same run)")
     a1.set_ylabel("million particle-steps / s")
+    a1.set_yscale("log")
     a1.set_title("full Solver.step() throughput")
-    a1.legend(fontsize=8)
-    # stacked per-stage breakdown in density passes
-    stages = [s for s, _ in STAGES] + ["other"]
+    a1.legend(fontsize=7)
+    stages = [st for st, _ in STAGES] + ["other"]
     bottom = [0.0] * len(results)
     cmap = plt.get_cmap("tab10")
     for k, st in enumerate(stages):
@@ -272,25 +357,52 @@ def chart(results, path):
             bottom = [b + v for b, v in zip(bottom, vals)]
     a2.scatter(labels, [r["ratio_step_to_density_pass"] for r in results], c="k", marker="_", s=400, zorder=3,
                label="wall-clock step")
-    a2.axhline(TARGET_RATIO, ls="--", c="k", lw=1)
+    a2.axhline(TARGETS["ratio_max"], ls="--", c="k", lw=1, label="target")
     a2.set_ylabel("cost in bare density passes")
     a2.set_title("step / density pass (kernel profiler stages)")
     a2.legend(fontsize=7, loc="upper left", ncol=2)
     for ax in (a1, a2):
-        ax.tick_params(axis="x", labelrotation=60, labelsize=7)
+        ax.tick_params(axis="x", labelrotation=70, labelsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
 
 
 def table(results) -> str:
-    lines = ["| case | step | fluid particles | particle-steps/s (median / best round) | ms/step | ms/density pass "
-             "| step/pass (of medians / median per round) |", "|---|---|---|---|---|---|---|"]
+    lines = ["| case | fluid particles | neighbours (max) | particle-steps/s (median / best round) | ms/step | "
+             "ms/density pass | step/pass (of medians / median per round) |", "|---|---|---|---|---|---|---|"]
     for r in results:
-        lines.append(f"| {r['dim']}D {r['precision']} | {r['terms']} | {r['n_fluid']:,} | {r['particle_steps_per_s'] / 1e6:.2f} M / "
-                     f"{r['particle_steps_per_s_best_round'] / 1e6:.2f} M | {r['ms_per_step']:.2f} | "
+        lines.append(f"| {label(r)} | {r['n_fluid']:,} | {r['max_neighbours']} | {r['particle_steps_per_s'] / 1e6:.3f} M / "
+                     f"{r['particle_steps_per_s_best_round'] / 1e6:.3f} M | {r['ms_per_step']:.2f} | "
                      f"{r['ms_per_density_pass']:.2f} | {r['ratio_step_to_density_pass']:.2f} / "
                      f"{r['ratio_median_of_rounds']:.2f} |")
+    return "\n".join(lines)
+
+
+def scaling_table(rows) -> tuple[str, list]:
+    out, lines = [], ["| step | ms/step, 1 thread | ms/step, 2 threads | speed-up |", "|---|---|---|---|"]
+    for terms in dict.fromkeys(r["terms"] for r in rows):
+        one = next(r for r in rows if r["terms"] == terms and r["threads"] == 1)
+        two = next(r for r in rows if r["terms"] == terms and r["threads"] == 2)
+        speedup = one["ms_per_step"] / two["ms_per_step"]
+        out.append({"terms": terms, "n_fluid": one["n_fluid"], "ms_1": one["ms_per_step"], "ms_2": two["ms_per_step"],
+                    "speedup": speedup, "density_pass_speedup": one["ms_per_density_pass"] / two["ms_per_density_pass"]})
+        lines.append(f"| 3D f64 {terms} ({one['n_fluid']:,} fluid) | {one['ms_per_step']:.1f} | {two['ms_per_step']:.1f} "
+                     f"| {speedup:.2f}x (bare pass {out[-1]['density_pass_speedup']:.2f}x) |")
+    return "\n".join(lines), out
+
+
+def pysph_table(section) -> str:
+    t = section["tisph"]
+    lines = ["| code | particles | particle-steps/s | ms/step |", "|---|---|---|---|",
+             f"| tisph step (f64, quintic, all threads) | {t['n_fluid']:,} | {t['particle_steps_per_s'] / 1e6:.3f} M | "
+             f"{t['ms_per_step']:.1f} |",
+             f"| bare density pass | {t['n_fluid']:,} | {t['n_fluid'] / t['ms_per_density_pass'] * 1e-3:.3f} M | "
+             f"{t['ms_per_density_pass']:.1f} |"]
+    for run in section["pysph"]["runs"]:
+        lines.append(f"| PySPH {run.get('pysph_version', '?')} WCSPHScheme, OpenMP {run['omp_threads']} thread(s) | "
+                     f"{run['n_particles']:,} | {run['particle_steps_per_s'] / 1e6:.3f} M | "
+                     f"{1e3 * run['seconds_per_step']:.1f} |")
     return "\n".join(lines)
 
 
@@ -299,39 +411,57 @@ def main(argv=None):
     p.add_argument("--quick", action="store_true", help="fewer rounds (a smoke test; sizes unchanged)")
     p.add_argument("--arch", default="cpu", choices=("cpu", "cuda"))
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
-    p.add_argument("--only", default=None, help="e.g. 2d-f64: run one configuration")
+    p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated subset of {', '.join(SECTIONS)}")
+    p.add_argument("--only", default=None, help="main section: e.g. 2d-f64 or 3d-f64-surfactant")
     p.add_argument("--no-profile", action="store_true", help="skip the kernel-profiler runs")
+    p.add_argument("--pysph-python", default=os.environ.get("PYSPH_PYTHON", PYSPH_PYTHON))
     p.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     p.add_argument("--profile", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.worker:
         return worker(args)
+    sections = args.sections.split(",")
+    if set(sections) - set(SECTIONS):
+        p.error(f"--sections: allowed {', '.join(SECTIONS)}")
     load_start = os.getloadavg()
-    configs = [c for c in CONFIGS if args.only in (None, f"{c['dim']}d-{c['precision']}",
-                                                   f"{c['dim']}d-{c['precision']}-{c['terms']}")]
-    results = []
-    for cfg in configs:
-        r = run_child(cfg, args.arch, args.quick, prof=False)
-        if not args.no_profile:
-            r["profile"] = run_child(cfg, args.arch, args.quick, prof=True)
-        results.append(r)
-        print(f"{cfg['dim']}D {cfg['precision']} {cfg['terms']}: {r['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s, "
-              f"{r['ms_per_step']:.2f} ms/step, density pass {r['ms_per_density_pass']:.2f} ms, "
-              f"ratio {r['ratio_step_to_density_pass']:.2f}", flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
-    record = {"benchmark": "throughput", "quick": args.quick, "arch": args.arch, "commit": commit,
-              "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
-                          "loadavg_1_5_15_start": load_start, "loadavg_1_5_15_end": os.getloadavg(),
-                          "note": "wall-clock timings; other processes on the same cores inflate ms/step and "
-                                  "ms/pass alike, the interleaved ratio much less"},
-              "targets": {"ratio_max": TARGET_RATIO, "particle_steps_per_s_2d_min": TARGET_2D,
-                          "pysph_2d_reference": PYSPH_2D},
-              "results": results}
+    record = {"benchmark": "throughput", "quick": args.quick, "arch": args.arch, "commit": commit, "main": []}
+
+    def timed(cfg, prof=not args.no_profile):
+        r = run_child(cfg, args.arch, args.quick, prof=False)
+        if prof:
+            r["profile"] = run_child(cfg, args.arch, args.quick, prof=True)
+        print(f"{label(cfg)}: {r['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s, {r['ms_per_step']:.2f} ms/step, "
+              f"density pass {r['ms_per_density_pass']:.2f} ms, ratio {r['ratio_step_to_density_pass']:.2f}", flush=True)
+        return r
+
+    if "main" in sections:
+        record["main"] = [timed(c) for c in CONFIGS if args.only in (None, f"{c['dim']}d-{c['precision']}",
+                                                                      f"{c['dim']}d-{c['precision']}-{c['terms']}")]
+    if "kernels" in sections:
+        record["kernels"] = [timed(c) for c in KERNEL_CONFIGS]
+    if "scaling" in sections:
+        rows = [timed(c, prof=False) for c in SCALING_CONFIGS]
+        record["scaling"] = {"runs": rows, "table": scaling_table(rows)[1]}
+    if "pysph" in sections:
+        t = timed(PYSPH_CONFIG, prof=False)
+        record["pysph"] = {"tisph": t, "pysph": run_pysph(PYSPH_CONFIG, t, args.pysph_python, args.quick, out)}
+        (out / "pysph_positions.npz").unlink()
+    record["machine"] = {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
+                         "loadavg_1_5_15_start": load_start, "loadavg_1_5_15_end": os.getloadavg(),
+                         "note": "wall-clock timings; other processes on the same cores inflate ms/step and "
+                                 "ms/pass alike, the interleaved ratio much less"}
+    record["targets"] = TARGETS
     (out / "throughput.json").write_text(json.dumps(record, indent=1))
-    chart(results, out / "throughput.png")
-    print(table(results))
+    if record["main"]:
+        chart(record, out / "throughput.png")
+    print(table(record["main"] + record.get("kernels", [])))
+    if "scaling" in record:
+        print(scaling_table(record["scaling"]["runs"])[0])
+    if "pysph" in record:
+        print(pysph_table(record["pysph"]))
     return 0
 
 
