@@ -1,7 +1,7 @@
 """Numerical parameters derived from a scene's physics, never guessed.
 
 - Sound speed from the Morris, Fox & Zhu (1997) scale analysis: the density may vary by delta (1 %), so
-  c^2 >= max(U^2/delta, nu U/(L delta), dp_cap/(rho delta)) (physics.md sections 1 and 7).
+  c^2 >= max(U^2/delta, nu U/(L delta), dp_cap/(rho delta)) (docs/equations.md, C).
 - One reference pressure p0 = rho0_k c_k^2 / gamma for all phases, so the phases are in equilibrium at rest;
   each phase's sound speed is c_k = sqrt(gamma p0 / rho0_k).
 - Background pressure: EOS (P3) p = p0 (rho/rho0)^gamma + b gives the rest pressure p0 + b. It must keep the

@@ -1,6 +1,6 @@
 """The solver: Taichi fields for a scene's particles, and step() = one velocity-Verlet step.
 
-Three tiers of data (style.md): compile-time options read with ti.static (dimension, walls, mirror axis,
+Three tiers of data (docs/architecture.md): compile-time options read with ti.static (dimension, walls, mirror axis,
 viscosity contrast); hot-swappable scalars in the 0-D struct field `live` (changed between steps only);
 per-particle data in fields kept in cell order. The solver knows nothing about files or pictures:
 `snapshot()` hands out numpy arrays ordered by particle id.
