@@ -30,7 +30,7 @@ from .presets import apply_preset
 from .progress import Progress
 from .render import render_final
 from .scenes import SCENES
-from .solver import ARCHS, PRECISIONS, NumericalFailure, Solver, init_taichi
+from .solver import ARCHS, PRECISIONS, SPIRV_ARCHS, NumericalFailure, Solver, init_taichi
 
 EXIT_OK, EXIT_INPUT, EXIT_FAILURE = 0, 2, 3
 LIVE_POLL_STEPS = 10  # a live-file edit takes effect within this many steps
@@ -93,10 +93,10 @@ def prepare(req: RunRequest) -> Prepared:
         raise InputError(f"--arch {req.arch}: allowed one of {', '.join(ARCHS)}")
     if req.precision not in PRECISIONS:
         raise InputError(f"--precision {req.precision}: allowed one of {', '.join(PRECISIONS)}")
-    if req.arch == "vulkan" and req.precision == "f64":  # tests/test_vulkan.py has the reproducer
-        raise InputError("--arch vulkan --precision f64: not supported: Taichi 1.7's SPIR-V backend packs f64 fields "
-                         "without 8-byte alignment (they overwrite neighbouring fields) and has no f64 pow or exp; use "
-                         "--precision f32 on vulkan, or f64 on cpu or cuda")
+    if req.arch in SPIRV_ARCHS and req.precision == "f64":  # tests/test_vulkan.py has the reproducer
+        raise InputError(f"--arch {req.arch} --precision f64: not supported: Taichi 1.7's SPIR-V backend packs f64 "
+                         "fields without 8-byte alignment (they overwrite neighbouring fields) and has no f64 pow or "
+                         f"exp; use --precision f32 on {req.arch}, or f64 on cpu or cuda")
     if req.max_steps is not None and req.max_steps < 1:
         raise InputError(f"--max-steps {req.max_steps}: allowed a whole number >= 1")
     if not isinstance(req.frames, int) or req.frames < 0:

@@ -22,6 +22,7 @@ from .setup import FLUID, WALL, Setup
 from .surfactant import SurfactantTerms
 
 ARCHS = ("cpu", "cuda", "vulkan", "metal")
+SPIRV_ARCHS = ("vulkan", "metal")  # Taichi's SPIR-V backends: f32 only (tests/test_vulkan.py shows why)
 PRECISIONS = ("f32", "f64")
 SPEED_LIMIT_MACH = 1.0  # stop when |v|max exceeds this many sound speeds (of the densest phase)
 GAMMA_CHECK_EVERY = 10  # steps between surfactant positivity checks (an O(N) reduction)
