@@ -93,11 +93,14 @@ def test_bytes_per_particle_match_the_solver_fields(monkeypatch, name, dim, res,
     sim = Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]))
     n = sim.n
     assert (sim.surface_tension, sim.has_surfactant) == (st, sf) == scene.interface_options(values)
-    fields = field_bytes(sim)
-    per_particle = sum(b for shape, b in fields if shape[0] == n)
+    grid = sim.grid
+    cell_fields = field_bytes([grid.cell_count, grid.cell_start, grid.block_total, grid.block_offset])
+    fields = field_bytes(sim, seen={id(f) for f in (grid.cell_count, grid.cell_start, grid.block_total,
+                                                    grid.block_offset)})
+    per_particle = sum(b for shape, b in fields if shape[0] == n)  # the others: per-phase fields
     assert per_particle == n * table_bytes(dim, precision, sim.grid.capacity, st, sf), \
         "a per-particle field was added or removed: update memory.TABLE"
-    cells = sum(b for shape, b in fields if shape[0] != n)  # cell_count, cell_start, prefix-sum blocks
+    cells = sum(b for shape, b in cell_fields)  # cell_count, cell_start, prefix-sum blocks
     cell_row = n * 2 * 2 * (memory.CELLS_PER_SUPPORT * setup.dx / sim.numerics.support) ** dim * 4
     assert cells <= cell_row, (cells, cell_row)
     est = memory.estimate(scene, values, dim, res, precision)

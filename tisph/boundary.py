@@ -44,7 +44,8 @@ class ShearBox:
 
     @ti.kernel
     def walls(self):
-        """Extrapolated pressure, density, volume and no-slip velocity of every dummy particle."""
+        """Extrapolated pressure, density, volume and no-slip velocity of every dummy particle; the fluid's
+        own velocity into v_visc for the others (fluid.py viscous_velocity)."""
         s, nb = self.s, self.s.grid
         for w in range(s.n):
             if s.kind[w] == WALL:
@@ -64,4 +65,6 @@ class ShearBox:
                 s.p[w] = p_w
                 s.rho[w] = s.rho0[s.phase[w]] * ratio ** (1.0 / GAMMA)
                 s.vol[w] = s.mass[s.phase[w]] / s.rho[w]
-                s.v_wall_visc[w] = 2.0 * u_wall - v_f
+                s.v_visc[w] = 2.0 * u_wall - v_f
+            else:
+                s.v_visc[w] = s.v[w]

@@ -9,7 +9,7 @@ Wall (dummy) particles enter with the pressure, density and velocity of boundary
 import taichi as ti
 
 from .numerics import GAMMA
-from .setup import FLUID, WALL
+from .setup import FLUID
 
 
 @ti.data_oriented
@@ -33,6 +33,16 @@ class FluidTerms:
                 eta_j = s.eta[s.phase[j]]
                 eta_ij = 2.0 * eta_i * eta_j / (eta_i + eta_j)
         return eta_ij
+
+    @ti.func
+    def viscous_velocity(self, j):
+        """The velocity (P9) sees of j: v, or for a wall particle its no-slip extrapolation, which
+        boundary.walls() writes into v_visc together with v for the fluid (no kind test per pair)."""
+        s = self.s
+        v = s.v[j]
+        if ti.static(s.has_walls):
+            v = s.v_visc[j]
+        return v
 
     @ti.kernel
     def density(self):
@@ -66,9 +76,6 @@ class FluidTerms:
                     area = vi2 + s.vol[j] ** 2
                     p_ij = (s.rho[j] * p_i + rho_i * s.p[j]) / (rho_i + s.rho[j])
                     acc -= area * p_ij * dw / dist * r  # (P8)
-                    v_j = nb.reflect(s.v[j], img)
-                    if ti.static(s.has_walls):
-                        if s.kind[j] == WALL:
-                            v_j = s.v_wall_visc[j]
+                    v_j = nb.reflect(self.viscous_velocity(j), img)
                     acc += area * self.pair_viscosity(i, j) * dw / dist * (v_i - v_j)  # (P9)
                 s.acc[i] = acc / s.mass[s.phase[i]]

@@ -54,7 +54,7 @@ PRECISION_BYTES = {"f32": 4, "f64": 8}
 # memory, with ("" always, "st" surface tension, "sf" surfactant), unit, count per particle ((a, b): a + b d
 # numbers; "capacity", "cells": see the docstring), arrays (where they are allocated)
 TABLE = (
-    ("fields", "", "real", (0, 4), "x, v, acc, v_wall_visc (solver.py _allocate)"),
+    ("fields", "", "real", (0, 4), "x, v, acc, v_visc (solver.py _allocate)"),
     ("fields", "", "real", (3, 0), "rho, vol, p (solver.py _allocate)"),
     ("fields", "", "i32", (3, 0), "phase, kind, pid (solver.py _allocate)"),
     ("fields", "", "real", (0, 3), "scratch copies of x, v, acc for the cell sort (neighbors.py register)"),

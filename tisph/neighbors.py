@@ -25,7 +25,7 @@ import taichi as ti
 
 from .setup import FLUID, WALL
 
-CELLS_PER_SUPPORT = 2  # cells per kernel support along each axis
+CELLS_PER_SUPPORT = 3  # cells per kernel support along each axis
 
 
 class NeighbourOverflow(RuntimeError):
@@ -254,11 +254,17 @@ class NeighbourGrid:
         lead = ti.static(self.dim - 1 if merged else self.dim)
         for off in ti.grouped(ti.ndrange(*([(-reach, reach + 1)] * lead))):
             c = ti.Vector([0] * self.dim)
+            q = p  # p moved by a period where the column wraps: q - x_j is then the minimum image, unwrapped
             valid = True
             for a in ti.static(range(lead)):
                 c[a] = base[a] + off[a]
                 if ti.static(self.periodic[a]):
-                    c[a] = c[a] % self.ncell[a]
+                    if c[a] < 0:
+                        c[a] += self.ncell[a]
+                        q[a] += self.length[a]
+                    elif c[a] >= self.ncell[a]:
+                        c[a] -= self.ncell[a]
+                        q[a] -= self.length[a]
                 elif c[a] < 0 or c[a] >= self.ncell[a]:
                     valid = False
             if valid:
@@ -275,7 +281,7 @@ class NeighbourGrid:
                     lin = self.linear(c)
                     first, stop = self.cell_start[lin], self.cell_start[lin + 1]
                 for j in range(first, stop):  # particles are sorted: these slots are the cells' particles
-                    r = self.wrap_delta(p - self.x[j])  # distance first: most candidates end here
+                    r = q - self.x[j]  # distance first: most candidates end here
                     if r.norm_sqr() < self.support * self.support:
                         if (img != 0 or j != i) and not (wall_i and self.kind[j] == WALL):
                             if n_i < self.capacity:

@@ -91,7 +91,7 @@ class Solver:
     def _allocate(self):
         n, d, real = self.n, self.dim, self.real
         self.x, self.v, self.acc = (ti.Vector.field(d, real, n) for _ in range(3))
-        self.v_wall_visc = ti.Vector.field(d, real, n)
+        self.v_visc = ti.Vector.field(d, real, n)  # what (P9) sees: v, the no-slip extrapolation for walls
         self.rho, self.vol, self.p = (ti.field(real, n) for _ in range(3))
         self.phase, self.kind, self.pid = (ti.field(ti.i32, n) for _ in range(3))
         n_phase = len(self.setup.phases)
