@@ -5,7 +5,7 @@ One fresh process per configuration (2D / 3D x f32 / f64), each doing:
      each block timed with ti.sync(); the medians over rounds give ms/step and ms/pass;
   2. a second process with ti.init(kernel_profiler=True) for the per-kernel (per offloaded task) breakdown.
 The bare density pass is written here, not taken from tisph: for every particle, loop over the cells within
-one support around it in the solver's own sorted cell grid (cell_start; 5^d cells of half a support, the
+one support around it in the solver's own sorted cell grid (cell_start; 7^d cells of a third of a support, the
 cells along a non-periodic last axis as one slot range, as the solver's list build does) and sum W over
 candidates inside the support, with the minimum image on periodic axes; no neighbour lists, no mirror
 images, no kinds. It is the cheapest density the solver's data structure allows: the unit of cost.

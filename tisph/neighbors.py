@@ -6,8 +6,9 @@
   cell's slots; then each particle's rank inside its cell by memory index, which puts it where a serial
   stable scatter would. Memory order follows space, so neighbour loops stay cache-friendly, and it is
   deterministic (bitwise --resume).
-- Cells are half a support wide (CELLS_PER_SUPPORT = 2): a particle scans the 5^d cells within one support,
-  (5/2)^d = 15.6 supports^3 of candidates in 3D instead of 27 with support-wide cells.
+- Cells are a third of a support wide (CELLS_PER_SUPPORT = 3): a particle scans the 7^d cells within one
+  support, (7/3)^3 = 12.7 supports^3 of candidates in 3D instead of 27 with support-wide cells (halves: 15.6;
+  quarters cost more in loop overhead than they save; measured on the 3D shear drop).
 - Neighbour lists: one row per particle, entries encode (j, image). Image 0 is j itself (periodic axes by
   minimum image); images 1 and 2 are j mirrored in the lower / upper symmetry plane of the mirror axis
   (paper IV.A: symmetric planes in y). The row capacity is derived from the lattice neighbour count with a
@@ -244,7 +245,7 @@ class NeighbourGrid:
         another colour (when it has the colour).
 
         When the last axis is not periodic, the cells along it within reach are adjacent in the sorted
-        order, so they are scanned as one slot range: same candidates, same order, a fifth of the loops.
+        order, so they are scanned as one slot range: same candidates, same order, a seventh of the loops.
         The cell offsets are a runtime loop (not unrolled): the kernel compiles several times faster.
         """
         reach = ti.static(CELLS_PER_SUPPORT)
