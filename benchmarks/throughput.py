@@ -262,6 +262,8 @@ STAGES = [  # (stage, substrings of Taichi task names)
     ("density+EOS", ("density",)),
     ("walls", ("walls",)),
     ("forces", ("forces",)),
+    ("interface", ("colour_gradient", "curvature_and_force")),
+    ("surfactant", ("hand_over", "concentration", "gradient", "transport", "_limiters", "_limited_rate", "_update")),
     ("kick", ("_kick",)),
 ]
 
