@@ -7,7 +7,8 @@ One fresh process per configuration (2D / 3D x f32 / f64), each doing:
 The bare density pass is written here, not taken from tisph: for every particle, loop over the cells within
 one support around it in the solver's own sorted cell grid (cell_start; 7^d cells of a third of a support, the
 cells along a non-periodic last axis as one slot range, as the solver's list build does) and sum W over
-candidates inside the support, with the minimum image on periodic axes; no neighbour lists, no mirror
+candidates inside the support, with the minimum image on periodic axes (one shift per scanned column, as
+the list build takes it); no neighbour lists, no mirror
 images, no kinds. It is the cheapest density the solver's data structure allows: the unit of cost.
 
 Sections (--sections, default all):
@@ -58,6 +59,7 @@ KERNEL_CONFIGS = [{"dim": 3, "precision": "f64", "terms": "surface_tension", "re
                                ("wendland_c4", 1.5))]
 SCALING_CONFIGS = [{"dim": 3, "precision": "f64", "terms": t, "res": 8, "threads": n}
                    for t in ("core", "surfactant") for n in (1, 2)]
+SCALING_REPEATS = 3  # 1- and 2-thread processes alternate, this many pairs; the speed-up is the median pair's
 PYSPH_CONFIG = {"dim": 3, "precision": "f64", "terms": "plain_periodic", "res": 8}
 SECTIONS = ("main", "kernels", "scaling", "pysph")
 TARGETS = {"ratio_max": 1.5, "particle_steps_per_s_2d_min": 1.0e6, "clean_3d_f64_min": 0.5e6,
@@ -130,11 +132,17 @@ def bare_density(sim):
             s = 0.0
             for off in ti.grouped(ti.ndrange(*([(-reach, reach + 1)] * lead))):
                 c = ti.Vector([0] * dim)
+                q = xi  # moved by a period where the column wraps (the minimum image, as the list build does)
                 ok = True
                 for a in ti.static(range(lead)):
                     c[a] = base[a] + off[a]
                     if ti.static(periodic[a]):
-                        c[a] = c[a] % ncell[a]
+                        if c[a] < 0:
+                            c[a] += ncell[a]
+                            q[a] += length[a]
+                        elif c[a] >= ncell[a]:
+                            c[a] -= ncell[a]
+                            q[a] -= length[a]
                     elif c[a] < 0 or c[a] >= ncell[a]:
                         ok = False
                 if ok:
@@ -152,13 +160,7 @@ def bare_density(sim):
                             lin = lin * ncell[a] + c[a]
                         first, stop = cell_start[lin], cell_start[lin + 1]
                     for j in range(first, stop):
-                        r = xi - x[j]
-                        for a in ti.static(range(dim)):
-                            if ti.static(periodic[a]):
-                                if r[a] > 0.5 * length[a]:
-                                    r[a] -= length[a]
-                                elif r[a] < -0.5 * length[a]:
-                                    r[a] += length[a]
+                        r = q - x[j]
                         d2 = r.norm_sqr()
                         if d2 < h2:
                             s += kern.w(ti.sqrt(d2))
@@ -382,15 +384,22 @@ def table(results) -> str:
 
 
 def scaling_table(rows) -> tuple[str, list]:
-    out, lines = [], ["| step | ms/step, 1 thread | ms/step, 2 threads | speed-up |", "|---|---|---|---|"]
+    """Per step variant: the speed-up of each alternating (1 thread, 2 threads) pair of processes; the median."""
+    out = []
+    lines = ["| step | ms/step, 1 thread | ms/step, 2 threads | speed-up (median of pairs; each pair) | bare pass |",
+             "|---|---|---|---|---|"]
     for terms in dict.fromkeys(r["terms"] for r in rows):
-        one = next(r for r in rows if r["terms"] == terms and r["threads"] == 1)
-        two = next(r for r in rows if r["terms"] == terms and r["threads"] == 2)
-        speedup = one["ms_per_step"] / two["ms_per_step"]
-        out.append({"terms": terms, "n_fluid": one["n_fluid"], "ms_1": one["ms_per_step"], "ms_2": two["ms_per_step"],
-                    "speedup": speedup, "density_pass_speedup": one["ms_per_density_pass"] / two["ms_per_density_pass"]})
-        lines.append(f"| 3D f64 {terms} ({one['n_fluid']:,} fluid) | {one['ms_per_step']:.1f} | {two['ms_per_step']:.1f} "
-                     f"| {speedup:.2f}x (bare pass {out[-1]['density_pass_speedup']:.2f}x) |")
+        ones = [r for r in rows if r["terms"] == terms and r["threads"] == 1]
+        twos = [r for r in rows if r["terms"] == terms and r["threads"] == 2]
+        pairs = [a["ms_per_step"] / b["ms_per_step"] for a, b in zip(ones, twos)]
+        passes = [a["ms_per_density_pass"] / b["ms_per_density_pass"] for a, b in zip(ones, twos)]
+        ms1 = statistics.median(r["ms_per_step"] for r in ones)
+        ms2 = statistics.median(r["ms_per_step"] for r in twos)
+        out.append({"terms": terms, "n_fluid": ones[0]["n_fluid"], "ms_1": ms1, "ms_2": ms2, "pair_speedups": pairs,
+                    "speedup": statistics.median(pairs), "density_pass_speedup": statistics.median(passes)})
+        lines.append(f"| 3D f64 {terms} ({ones[0]['n_fluid']:,} fluid) | {ms1:.1f} | {ms2:.1f} | "
+                     f"{out[-1]['speedup']:.2f}x ({', '.join(f'{p:.2f}' for p in pairs)}) | "
+                     f"{out[-1]['density_pass_speedup']:.2f}x |")
     return "\n".join(lines), out
 
 
@@ -445,7 +454,7 @@ def main(argv=None):
     if "kernels" in sections:
         record["kernels"] = [timed(c) for c in KERNEL_CONFIGS]
     if "scaling" in sections:
-        rows = [timed(c, prof=False) for c in SCALING_CONFIGS]
+        rows = [timed(c, prof=False) for _ in range(SCALING_REPEATS) for c in SCALING_CONFIGS]
         record["scaling"] = {"runs": rows, "table": scaling_table(rows)[1]}
     if "pysph" in sections:
         t = timed(PYSPH_CONFIG, prof=False)
