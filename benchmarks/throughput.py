@@ -6,7 +6,7 @@ One fresh process per configuration (2D / 3D x f32 / f64), each doing:
   2. a second process with ti.init(kernel_profiler=True) for the per-kernel (per offloaded task) breakdown.
 The bare density pass is written here, not taken from tisph: for every particle, loop over the cells within
 one support around it in the solver's own sorted cell grid (cell_start; 7^d cells of a third of a support, the
-cells along a non-periodic last axis as one slot range, as the solver's list build does) and sum W over
+cells along the last axis as one slot range per period, as the solver's list build does) and sum W over
 candidates inside the support, with the minimum image on periodic axes (one shift per scanned column, as
 the list build takes it); no neighbour lists, no mirror
 images, no kinds. It is the cheapest density the solver's data structure allows: the unit of cost.
@@ -119,8 +119,8 @@ def bare_density(sim):
     x, cell_start = sim.x, g.cell_start
     sigma = ti.field(sim.real, n)
     reach = CELLS_PER_SUPPORT
-    merged = not periodic[dim - 1]  # cells along a non-periodic last axis are adjacent slots: one range
-    lead = dim - 1 if merged else dim
+    last = dim - 1
+    wraps = periodic[last]  # a column along a periodic last axis that wraps is two slot ranges
 
     @ti.kernel
     def density_pass():
@@ -130,11 +130,11 @@ def bare_density(sim):
             for a in ti.static(range(dim)):
                 base[a] = ti.cast(ti.floor((xi[a] - origin[a]) / size[a]), ti.i32)
             s = 0.0
-            for off in ti.grouped(ti.ndrange(*([(-reach, reach + 1)] * lead))):
+            for off in ti.grouped(ti.ndrange(*([(-reach, reach + 1)] * last))):
                 c = ti.Vector([0] * dim)
                 q = xi  # moved by a period where the column wraps (the minimum image, as the list build does)
                 ok = True
-                for a in ti.static(range(lead)):
+                for a in ti.static(range(last)):
                     c[a] = base[a] + off[a]
                     if ti.static(periodic[a]):
                         if c[a] < 0:
@@ -145,25 +145,23 @@ def bare_density(sim):
                             q[a] -= length[a]
                     elif c[a] < 0 or c[a] >= ncell[a]:
                         ok = False
-                if ok:
-                    first, stop = 0, 0
-                    if ti.static(merged):
-                        c[dim - 1] = ti.max(base[dim - 1] - reach, 0)
+                for period in range(-1 if ti.static(wraps) else 0, 2 if ti.static(wraps) else 1):
+                    lo_c = ti.max(base[last] - reach, period * ncell[last])
+                    hi_c = ti.min(base[last] + reach, (period + 1) * ncell[last] - 1)
+                    if ok and lo_c <= hi_c:
+                        c[last] = lo_c - period * ncell[last]
                         lin = 0
                         for a in ti.static(range(dim)):
                             lin = lin * ncell[a] + c[a]
-                        first = cell_start[lin]
-                        stop = cell_start[lin + ti.min(base[dim - 1] + reach, ncell[dim - 1] - 1) - c[dim - 1] + 1]
-                    else:
-                        lin = 0
-                        for a in ti.static(range(dim)):
-                            lin = lin * ncell[a] + c[a]
-                        first, stop = cell_start[lin], cell_start[lin + 1]
-                    for j in range(first, stop):
-                        r = q - x[j]
-                        d2 = r.norm_sqr()
-                        if d2 < h2:
-                            s += kern.w(ti.sqrt(d2))
+                        first, stop = cell_start[lin], cell_start[lin + hi_c - lo_c + 1]
+                        q_p = q
+                        if ti.static(wraps):
+                            q_p[last] -= period * length[last]
+                        for j in range(first, stop):
+                            r = q_p - x[j]
+                            d2 = r.norm_sqr()
+                            if d2 < h2:
+                                s += kern.w(ti.sqrt(d2))
             sigma[i] = s
 
     return density_pass, sigma

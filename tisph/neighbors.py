@@ -244,55 +244,61 @@ class NeighbourGrid:
         their kernel values to w_sum (when the grid has the kernel) and count in `other` the fluid ones of
         another colour (when it has the colour).
 
-        When the last axis is not periodic, the cells along it within reach are adjacent in the sorted
-        order, so they are scanned as one slot range: same candidates, same order, a seventh of the loops.
-        The cell offsets are a runtime loop (not unrolled): the kernel compiles several times faster.
+        The cells within reach along the last axis are adjacent in the sorted order, so each column of them
+        is scanned as one slot range (same candidates, same order, a seventh of the loops); on a periodic
+        last axis a column that wraps is two ranges, one per period. The cell offsets are runtime loops (not
+        unrolled): the kernel compiles several times faster.
         """
         reach = ti.static(CELLS_PER_SUPPORT)
         base = self.cell_coord(p)
         last = ti.static(self.dim - 1)
-        merged = ti.static(not self.periodic[last])
-        lead = ti.static(self.dim - 1 if merged else self.dim)
-        for off in ti.grouped(ti.ndrange(*([(-reach, reach + 1)] * lead))):
+        m = ti.static(max(self.mirror_axis, 0))
+        two_plane = 2.0 * (self.lo[m] if img == 1 else self.hi[m])  # the image's plane, doubled
+        x_im = self.x[i][m]
+        n_last = ti.static(self.ncell[last])
+        wraps = ti.static(self.periodic[last])
+        for off in ti.grouped(ti.ndrange(*([(-reach, reach + 1)] * last))):
             c = ti.Vector([0] * self.dim)
-            q = p  # p moved by a period where the column wraps: q - x_j is then the minimum image, unwrapped
+            shift = ti.Vector.zero(self.x.dtype, self.dim)  # a period where the column wraps: the minimum image
+            # is (p - x_j) + shift; rounded the same way from both ends of a pair, so the lists stay symmetric
             valid = True
-            for a in ti.static(range(lead)):
+            for a in ti.static(range(last)):
                 c[a] = base[a] + off[a]
                 if ti.static(self.periodic[a]):
                     if c[a] < 0:
                         c[a] += self.ncell[a]
-                        q[a] += self.length[a]
+                        shift[a] = self.length[a]
                     elif c[a] >= self.ncell[a]:
                         c[a] -= self.ncell[a]
-                        q[a] -= self.length[a]
+                        shift[a] = -self.length[a]
                 elif c[a] < 0 or c[a] >= self.ncell[a]:
                     valid = False
-            if valid:
-                first, stop = 0, 0
-                if ti.static(merged):
-                    lo_c = ti.max(base[last] - reach, 0)
-                    hi_c = ti.min(base[last] + reach, self.ncell[last] - 1)
-                    if lo_c <= hi_c:
-                        c[last] = lo_c
-                        first = self.cell_start[self.linear(c)]
-                        c[last] = hi_c
-                        stop = self.cell_start[self.linear(c) + 1]
-                else:
-                    lin = self.linear(c)
-                    first, stop = self.cell_start[lin], self.cell_start[lin + 1]
-                for j in range(first, stop):  # particles are sorted: these slots are the cells' particles
-                    r = q - self.x[j]  # distance first: most candidates end here
-                    if r.norm_sqr() < self.support * self.support:
-                        if (img != 0 or j != i) and not (wall_i and self.kind[j] == WALL):
-                            if n_i < self.capacity:
-                                self.entries[i, n_i] = (j << 2) | img
-                            n_i += 1
-                            if ti.static(self.sums_kernel):
-                                w_sum += self.kernel.w(r.norm())
-                            if ti.static(self.finds_near):
-                                if self.kind[j] != WALL and self.colour[j] != self.colour[i]:
-                                    other += 1
+            for period in range(-1 if ti.static(wraps) else 0, 2 if ti.static(wraps) else 1):
+                lo_c = ti.max(base[last] - reach, period * n_last)  # unwrapped cell indices along the last axis
+                hi_c = ti.min(base[last] + reach, (period + 1) * n_last - 1)
+                if valid and lo_c <= hi_c:
+                    c[last] = lo_c - period * n_last
+                    first = self.cell_start[self.linear(c)]
+                    c[last] = hi_c - period * n_last
+                    stop = self.cell_start[self.linear(c) + 1]
+                    if ti.static(wraps):
+                        shift[last] = -period * self.length[last]
+                    for j in range(first, stop):  # particles are sorted: these slots are the cells' particles
+                        x_j = self.x[j]
+                        r = (p - x_j) + shift  # distance first: most candidates end here
+                        if ti.static(self.mirror_axis >= 0):
+                            if img != 0:  # 2 plane - (x_i + x_j): the same rounding from both ends of the pair
+                                r[m] = two_plane - (x_im + x_j[m])
+                        if r.norm_sqr() < self.support * self.support:
+                            if (img != 0 or j != i) and not (wall_i and self.kind[j] == WALL):
+                                if n_i < self.capacity:
+                                    self.entries[i, n_i] = (j << 2) | img
+                                n_i += 1
+                                if ti.static(self.sums_kernel):
+                                    w_sum += self.kernel.w(r.norm())
+                                if ti.static(self.finds_near):
+                                    if self.kind[j] != WALL and self.colour[j] != self.colour[i]:
+                                        other += 1
         return n_i, w_sum, other
 
     def build(self):
