@@ -273,7 +273,7 @@ class NeighbourGrid:
                         shift[a] = -self.length[a]
                 elif c[a] < 0 or c[a] >= self.ncell[a]:
                     valid = False
-            for period in range(-1 if ti.static(wraps) else 0, 2 if ti.static(wraps) else 1):
+            for period in ti.static((-1, 0, 1) if wraps else (0,)):  # unrolled: no loop in the common case
                 lo_c = ti.max(base[last] - reach, period * n_last)  # unwrapped cell indices along the last axis
                 hi_c = ti.min(base[last] + reach, (period + 1) * n_last - 1)
                 if valid and lo_c <= hi_c:
@@ -285,7 +285,10 @@ class NeighbourGrid:
                         shift[last] = -period * self.length[last]
                     for j in range(first, stop):  # particles are sorted: these slots are the cells' particles
                         x_j = self.x[j]
-                        r = (p - x_j) + shift  # distance first: most candidates end here
+                        r = p - x_j  # distance first: most candidates end here
+                        for a in ti.static(range(self.dim)):
+                            if ti.static(self.periodic[a]):
+                                r[a] += shift[a]
                         if ti.static(self.mirror_axis >= 0):
                             if img != 0:  # 2 plane - (x_i + x_j): the same rounding from both ends of the pair
                                 r[m] = two_plane - (x_im + x_j[m])
