@@ -145,7 +145,7 @@ def bare_density(sim):
                             q[a] -= length[a]
                     elif c[a] < 0 or c[a] >= ncell[a]:
                         ok = False
-                for period in range(-1 if ti.static(wraps) else 0, 2 if ti.static(wraps) else 1):
+                for period in ti.static((-1, 0, 1) if wraps else (0,)):  # unrolled, as in the list build
                     lo_c = ti.max(base[last] - reach, period * ncell[last])
                     hi_c = ti.min(base[last] + reach, (period + 1) * ncell[last] - 1)
                     if ok and lo_c <= hi_c:
