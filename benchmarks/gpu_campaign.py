@@ -118,8 +118,8 @@ def resolve(preset: str | None, extra: dict | None = None):
 
 
 def particles(scene, values: dict, res: int) -> tuple[int, int]:
-    """(total, fluid) particles of a run, without building it: the scene's estimate_particles where it has one,
-    else the box lattice plus wall layers; fluid = the box lattice."""
+    """(total, fluid) particles of a run, without building it: the scene's estimate_particles; fluid = the box
+    lattice."""
     from tisph.scenes.base import box_bounds
 
     lo, hi = box_bounds(values, DIM)
@@ -127,11 +127,7 @@ def particles(scene, values: dict, res: int) -> tuple[int, int]:
         lo[1] = 0.0
     cells = [int(round((hi[a] - lo[a]) * res)) for a in range(DIM)]
     fluid = math.prod(cells)
-    if hasattr(scene, "estimate_particles"):
-        total = int(scene.estimate_particles(values, DIM, res))
-    else:  # layers filling the quintic kernel's support 3h
-        total = fluid + 2 * math.ceil(3 * values["h_factor"] - 1e-9) * math.prod(cells[:-1])
-    return total, fluid
+    return int(scene.estimate_particles(values, DIM, res)), fluid
 
 
 def res_for(n_fluid: float) -> int:
