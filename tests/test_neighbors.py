@@ -109,3 +109,23 @@ def test_walls_list_fluid_only(ti_cpu, dim):
     want = brute_force(x, kind, lo, hi, axes, support)
     assert any(kind[i] == WALL for i, _, _ in want)
     assert got == want
+
+
+@pytest.mark.parametrize("dim, axes", [(2, ("periodic", "periodic")), (3, ("periodic", "mirror", "periodic"))])
+def test_lists_are_symmetric_on_a_lattice(ti_cpu, dim, axes):
+    """A cell-centred lattice at h = dx has pairs at exactly the support 3dx, also across the periodic
+    boundary and through the mirror planes, where rounding decides. The scan rounds a pair's distance the
+    same way from both ends ((x_i - x_j) + period, 2 plane - (x_i + x_j)), so (i, j, image) is listed iff
+    (j, i, image) is: the pair terms then cancel exactly. Measured before that rounding: 80 one-sided pairs
+    in the 2D static drop's box."""
+    n_side = 12 if dim == 2 else 9
+    dx = 1.0 / n_side
+    lo, hi = np.zeros(dim), np.ones(dim)
+    axes_grid = np.meshgrid(*[lo[a] + dx * (np.arange(n_side) + 0.5) for a in range(dim)], indexing="ij")
+    x = np.stack([g.ravel() for g in axes_grid], axis=1) - 0.3  # an offset box, so no coordinate is exact
+    got = grid_pairs(x, np.full(len(x), FLUID), lo - 0.3, hi - 0.3, axes, 3.0 * dx, dx)
+    at_support = brute_force(x, np.full(len(x), FLUID), lo - 0.3, hi - 0.3, axes, 3.0 * dx * (1 + 1e-9)) - \
+        brute_force(x, np.full(len(x), FLUID), lo - 0.3, hi - 0.3, axes, 3.0 * dx * (1 - 1e-9))
+    assert len(at_support) > 0  # the lattice has pairs at exactly the support: the test can fail
+    one_sided = {(i, j, img) for i, j, img in got if (j, i, img) not in got}
+    assert not one_sided, sorted(one_sided)[:5]
