@@ -156,7 +156,8 @@ class Solver:
     def step(self):
         """One velocity-Verlet step:
         1. half kick v += dt/2 a and drift x += dt v (walls move with the wall speed), wrap/reflect;
-        2. sort by cell and rebuild the neighbour lists;
+        2. sort by cell (parallel counting sort) and rebuild the neighbour lists, with the kernel sums of (P7)
+           and the fluid particles that see another phase in the same pass;
         3. density (P7), pressure (P3), wall state (Adami et al. 2012);
         4. accelerations (P8, P9); colour gradient, curvature and surface force (P10) if the scene has one;
         5. half kick v += dt/2 a; surfactant transport (P11) in sub-steps within its diffusion limit;
