@@ -191,6 +191,10 @@ def main():
                                      args.cases.split(",")))
             runs = [load_run(d) for d in dirs]
         done = [r for r in runs if "summary" in r]
+        resolutions = sorted({r["res"] for r in runs}, key=float)
+        if len(resolutions) > 1:  # a resolution series: the resolution belongs in each label
+            for r in runs:
+                r["case"] += f" R/dx={r['res']:g}"
         if window is None and done:
             t_min = min(r["columns"]["t"][-1] for r in done)
             window = (2 * t_min / 3, t_min)
@@ -200,7 +204,8 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     stem = out / (args.name or f"paper_cases-{dim}d-res{res}")
     stem.with_suffix(".json").write_text(json.dumps(rows, indent=2) + "\n")
-    title = f"Paper cases, {dim}D, R/dx = {res}" + (f", means over t in [{window[0]:g}, {window[1]:g}]" if window else "")
+    title = (f"Paper cases, {dim}D, R/dx = {', '.join(f'{r:g}' for r in resolutions)}"
+             + (f", means over t in [{window[0]:g}, {window[1]:g}]" if window else ""))
     table = markdown(rows, title)
     stem.with_suffix(".md").write_text(table)
     if done:
