@@ -35,6 +35,7 @@ def test_couette_startup_and_steady_2d(ti_cpu):
     print(f"2D start-up error at t = {T_STARTUP}: {err_startup:.3e}; at t = {sim.t:.3f}: {err_steady:.3e}, "
           f"against the linear profile {steady:.3e}")
     assert err_startup < TOL["2d-startup"]
+    assert err_steady < TOL["2d-steady"]  # against the exact series at t = 1.2 (measured 1.63e-3)
     assert steady < TOL["2d-steady"]
     assert sim.measure()["density_error_max"] < 0.01
 

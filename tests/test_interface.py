@@ -124,6 +124,7 @@ def test_tangential_curvature_of_unit_radial_field(drop):
     # measured: all normals 1.7e-3 (2D), 1.7e-5 (3D); band core 8.1e-3 (2D), 1.6e-2 (3D)
     assert err_full < 5e-3
     assert err_band < {2: 0.015, 3: 0.03}[drop.dim]
+    assert 0.03 < bias_rep < 0.15  # the reproducing scheme's band bias the README documents (+6 to +10 %)
 
 
 # ---- 2. curvature from the real colour-gradient normals --------------------------------------------------
@@ -164,6 +165,8 @@ def test_laplace_jump_coarse(tmp_path):
     print(f"\nLaplace jump R/dx = 10: {s['laplace_dp']:.4f} (error {s['laplace_rel_error']:.3%}), "
           f"std {s['laplace_dp_std_rel']:.3%}, spurious speed {s['max_spurious_speed']:.3g}")
     assert s["laplace_rel_error"] < 0.015
+    assert s["max_spurious_speed"] < 0.005 * 10.0  # 0.5 % of the capillary velocity alpha/eta = 10 (La = 100);
+    # measured 0.031
 
 
 def test_density_ratio_10_static_drop(tmp_path):
