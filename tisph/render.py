@@ -197,7 +197,8 @@ def render_final(snap: dict, prep, path):
 
 # ---- diagnostics over time -----------------------------------------------------------------------------
 DEFORMATION_COLUMNS = ("D", "deformation")
-GAMMA_MAX_COLUMNS = ("gamma_max", "Gamma_max")
+GAMMA_MAX_COLUMNS = ("gamma_max_smooth", "gamma_max", "Gamma_max")  # the kernel-averaged maximum first: the
+# per-particle one jumps to 5-12 on band-edge particles with a tiny area, where the tips are at Gamma ~ 3
 
 
 def read_diagnostics(path) -> dict:
@@ -216,8 +217,9 @@ def read_diagnostics(path) -> dict:
 
 
 def plot_diagnostics(csv_path, png_path) -> list[str]:
-    """D(t) and Gamma_max(t) when diagnostics.csv has them, else kinetic energy and max speed; returns the
-    columns plotted."""
+    """D(t) and Gamma_max(t) (kernel-averaged where the run has it, with the level Gamma = 1/beta at which the
+    linear isotherm reaches alpha = 0) when diagnostics.csv has them, else kinetic energy and max speed;
+    returns the columns plotted."""
     data = read_diagnostics(csv_path)
     wanted = [next((c for c in DEFORMATION_COLUMNS if c in data), None),
               next((c for c in GAMMA_MAX_COLUMNS if c in data), None)]
@@ -228,6 +230,10 @@ def plot_diagnostics(csv_path, png_path) -> list[str]:
         ax.plot(data["t"], data[name], lw=1.5)
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
+        beta = data.get("beta", np.array([np.nan]))[-1]
+        if name in GAMMA_MAX_COLUMNS and beta > 0:
+            ax.axhline(1.0 / beta, ls="--", c="tab:red", lw=1, label=f"α = 0 at Γ = 1/β = {1.0 / beta:.3g}")
+            ax.legend(fontsize=8)
     axes[-1, 0].set_xlabel("t  [1/G]")
     fig.tight_layout()
     fig.savefig(Path(png_path))
