@@ -19,7 +19,6 @@ import taichi as ti
 
 KERNELS = ("quintic", "wendland_c2", "wendland_c4")
 SUPPORT_FACTOR = {"quintic": 3.0, "wendland_c2": 2.0, "wendland_c4": 2.0}  # support radius / h
-SUPPORT = SUPPORT_FACTOR["quintic"]  # the default kernel's support / h
 
 
 def normalisation(dim: int, h: float, kernel: str = "quintic") -> float:
@@ -42,7 +41,6 @@ class Kernel:
         if name not in KERNELS:
             raise ValueError(f"unknown kernel {name!r}: one of {', '.join(KERNELS)}")
         self.dim, self.h, self.name = dim, h, name
-        self.radius = SUPPORT_FACTOR[name] * h
         self.sigma = normalisation(dim, h, name)
 
     @ti.func

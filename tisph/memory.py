@@ -41,9 +41,9 @@ import math
 import os
 from dataclasses import dataclass
 
-from .kernel import SUPPORT_FACTOR
 from .neighbors import CELLS_PER_SUPPORT, row_capacity
 from .params import InputError
+from .scenes.base import support_in_dx
 
 LIMIT = 0.9  # refuse a run whose estimate exceeds this share of the available memory
 PROCESS_BYTES = 300e6  # the process itself, whatever the particle count
@@ -117,7 +117,7 @@ def estimate(scene, values: dict, dim: int, res: float, precision: str = "f64") 
     """The particle count and memory of a run, from the scene's geometry (nothing is built)."""
     n = scene.estimate_particles(values, dim, res)
     dx = 1.0 / res
-    support = SUPPORT_FACTOR[values.get("kernel", "quintic")] * values["h_factor"] * dx  # as numerics.derive
+    support = support_in_dx(values) * dx  # as numerics.derive
     per = bytes_per_particle(dim, precision, row_capacity(dim, support, dx), support / dx,
                              *scene.interface_options(values))
     return Estimate(n, n * per["fields"], n * per["host"] + PROCESS_BYTES)
