@@ -15,11 +15,11 @@ from .solver import Solver, init_taichi
 
 class Simulation:
     def __init__(self, scene: str | None = None, dim: int = 2, res: int | None = None, preset: str | None = None,
-                 arch: str = "cpu", precision: str = "f64", **params):
+                 arch: str = "cpu", precision: str | None = None, **params):
         req = RunRequest(scene=scene, preset=preset, dim=dim, res=res, arch=arch, precision=precision,
                          overrides={k: str(v) for k, v in params.items()}, out=".")
         self.prep = prep = prepare(req)
-        init_taichi(arch, precision)
+        init_taichi(arch, req.precision)  # as prepare() resolved it
         self.solver = Solver(prep.setup, prep.numerics, prep.values["density_error_bound"], prep.values["curvature"])
         self.live = LiveParameters(prep.scene, prep.values, req.dim, req.res, self.solver)
 

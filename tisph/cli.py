@@ -60,13 +60,6 @@ def check_resume_arguments(args):
                              "--quiet)")
 
 
-def default_precision(arch: str | None) -> str:
-    """f64, except on Taichi's SPIR-V backends (vulkan, metal), which run f32 only."""
-    from .solver import SPIRV_ARCHS
-
-    return "f32" if arch in SPIRV_ARCHS else "f64"
-
-
 def scenes_table() -> str:
     lines = []
     for scene in SCENES.values():
@@ -102,7 +95,7 @@ def main(argv=None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     req = RunRequest(scene=args.scene, preset=args.preset, dim=2 if args.dim is None else args.dim, res=args.res, t_end=args.t_end,
-                     overrides=overrides, arch=args.arch or "cpu", precision=args.precision or default_precision(args.arch),
+                     overrides=overrides, arch=args.arch or "cpu", precision=args.precision,
                      max_steps=args.max_steps, out=args.out, output_interval=args.output_interval,
                      render=not args.no_render, quiet=args.quiet, frames=args.frames, vtk=args.vtk, gif=args.gif,
                      arrows=args.arrows, live=args.live, gui=args.gui, checkpoint_every=args.checkpoint_every,

@@ -45,7 +45,7 @@ class RunRequest:
     t_end: float | None = None
     overrides: dict = field(default_factory=dict)
     arch: str = "cpu"
-    precision: str = "f64"
+    precision: str | None = None  # None: f64, or f32 on the SPIR-V backends (vulkan, metal), which run f32 only
     max_steps: int | None = None
     out: str | None = None
     output_interval: float | None = None
@@ -91,6 +91,8 @@ def prepare(req: RunRequest) -> Prepared:
         raise InputError(f"--t-end {req.t_end}: allowed a positive end time")
     if req.arch not in ARCHS:
         raise InputError(f"--arch {req.arch}: allowed one of {', '.join(ARCHS)}")
+    if req.precision is None:
+        req.precision = "f32" if req.arch in SPIRV_ARCHS else "f64"
     if req.precision not in PRECISIONS:
         raise InputError(f"--precision {req.precision}: allowed one of {', '.join(PRECISIONS)}")
     if req.arch in SPIRV_ARCHS and req.precision == "f64":  # tests/test_vulkan.py has the reproducer
