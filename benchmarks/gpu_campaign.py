@@ -136,17 +136,14 @@ def res_for(n_fluid: float) -> int:
 
 
 def time_steps(scene, values: dict, res: int, t_end: float) -> dict:
-    """Steps to t_end at res: the dt limits of a SMALL_RES build, each recomputed at the target h."""
-    from tisph.numerics import derive, surface_tension_dt, surfactant_dt
+    """Steps to t_end at res: numerics.derive on a SMALL_RES build with its spacing set to the target's (the
+    numerics depend on the particles only through dx, so every limit is derived at the target h)."""
+    from tisph.numerics import derive, surface_tension_dt
 
     setup = scene.build(values, DIM, SMALL_RES)
+    setup = replace(setup, dx=1.0 / res)
     num = derive(setup, values["dt_factor"], values["density_variation"])
-    s = SMALL_RES / res
-    h = num.h * s
-    nu_max = max(p.eta / p.rho0 for p in setup.phases)
-    num = replace(num, h=h, dx=num.dx * s, support=num.support * s, dt_cfl0=0.25 * h / num.c_max,
-                  dt_viscous=0.125 * h**2 / nu_max if nu_max > 0 else math.inf, dt_surfactant=surfactant_dt(setup, h))
-    num = replace(num, dt_surface_tension=surface_tension_dt(num, setup.alpha))
+    h = num.h
     alpha_max = setup.surfactant.alpha_hat if setup.surfactant is not None else setup.alpha  # Solver.alpha_max
     dt = num.dt(abs(setup.u_wall), alpha_max)  # |v|max ~ the wall speed
     return {"dt": dt, "steps": math.ceil(t_end / dt), "surfactant_substeps": num.surfactant_substeps(dt),
