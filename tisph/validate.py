@@ -46,7 +46,7 @@ class Case:
                 *sets, *self.options]
 
     def command(self, out: Path) -> list:
-        return [sys.executable, "-m", "tisph", *self.arguments(), "--out", str(out), "--no-render", "--quiet"]
+        return [*self.arguments(), "--out", str(out), "--no-render", "--quiet"]
 
 
 COUETTE = "exact start-up Fourier series (tisph/scenes/couette.py)"
@@ -101,6 +101,19 @@ def rows(quick: bool) -> list[Case]:
     ]
 
 
+def tisph_process(arguments: list, threads: int, **kwargs) -> subprocess.CompletedProcess:
+    """`python -m tisph ARGUMENTS` in a subprocess on `threads` Taichi CPU threads, its output captured;
+    kwargs go to subprocess.run."""
+    env = dict(os.environ, TI_SKIP_VERSION_CHECK="ON", TI_CPU_MAX_NUM_THREADS=str(threads))
+    return subprocess.run([sys.executable, "-m", "tisph", *arguments], env=env, capture_output=True, text=True,
+                          **kwargs)
+
+
+def last_line(proc: subprocess.CompletedProcess) -> str:
+    """The last line a finished process wrote to stderr (its error message), else its exit code."""
+    return (proc.stderr.strip().splitlines()[-1:] or [f"exit {proc.returncode}"])[0]
+
+
 def finished_run(out: Path, case: Case) -> dict | None:
     """The summary of an earlier run of exactly this case in `out` (same command line), else None."""
     try:
@@ -120,12 +133,10 @@ def run_case(case: Case, work: Path, threads: int, reuse: bool = False) -> dict:
            "command": " ".join(["python -m tisph", *case.arguments()])}
     summary = finished_run(out, case) if reuse else None
     if summary is None:
-        env = dict(os.environ, TI_SKIP_VERSION_CHECK="ON", TI_CPU_MAX_NUM_THREADS=str(threads))
-        proc = subprocess.run(case.command(out), env=env, capture_output=True, text=True)
+        proc = tisph_process(case.command(out), threads)
         summary_path = out / "summary.json"
         if proc.returncode != 0 or not summary_path.exists():
-            tail = proc.stderr.strip().splitlines()[-1:] or [f"exit {proc.returncode}"]
-            return {**row, "status": f"failed (exit {proc.returncode}): {tail[0]}", "passed": False}
+            return {**row, "status": f"failed (exit {proc.returncode}): {last_line(proc)}", "passed": False}
         summary = json.loads(summary_path.read_text())
     row["wall_s"] = summary["wall_s"]
     error = abs(float(summary[case.error]))
