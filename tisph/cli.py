@@ -1,4 +1,5 @@
-"""Command line: `python -m tisph run SCENE ...`, `python -m tisph scenes` and `python -m tisph validate`."""
+"""Command line: `python -m tisph run SCENE ...`, `python -m tisph scenes`, `python -m tisph validate` and
+`python -m tisph sweep SPEC.toml`."""
 from __future__ import annotations
 
 import argparse
@@ -89,7 +90,28 @@ def main(argv=None) -> int:
     val_p.add_argument("--reuse", action="store_true",
                        help="take a finished run of exactly the same case from OUT/runs instead of running it "
                             "again (only valid if the code has not changed since)")
+    sweep_p = sub.add_parser("sweep", help="a parameter map: every case of a TOML spec as a run directory")
+    sweep_p.add_argument("spec", help="TOML file: preset or scene, [set], [derive], [axes] (README: Parameter sweeps)")
+    sweep_p.add_argument("--out", default=None, help="writes cases/, sweep.csv, sweep.json and map.png here "
+                                                     "(default runs/sweep-SPEC_STEM)")
+    sweep_p.add_argument("--workers", type=int, default=None, help="cases at a time on this machine (default 1)")
+    sweep_p.add_argument("--threads-per-case", type=int, default=1, help="Taichi CPU threads per case (default 1)")
+    sweep_p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                         help="run the cases on this Dask cluster, e.g. tcp://host:8786 (pip install -e '.[cluster]')")
+    sweep_p.add_argument("--checkpoint-seconds", type=float, default=60.0, metavar="S",
+                         help="each case writes a checkpoint every S seconds of wall clock (default 60)")
+    sweep_p.add_argument("--map-only", action="store_true",
+                         help="rewrite sweep.csv, sweep.json and map.png from the case folders; run nothing")
     args = parser.parse_args(argv)
+    if args.command == "sweep":
+        from .sweep import sweep
+
+        try:
+            return sweep(args.spec, args.out, args.workers, args.threads_per_case, args.scheduler,
+                         args.checkpoint_seconds, args.map_only)
+        except InputError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
     if args.command == "scenes":
         print(scenes_table())
         return 0
