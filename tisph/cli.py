@@ -91,11 +91,13 @@ def main(argv=None) -> int:
                        help="take a finished run of exactly the same case from OUT/runs instead of running it "
                             "again (only valid if the code has not changed since)")
     sweep_p = sub.add_parser("sweep", help="a parameter map: every case of a TOML spec as a run directory")
-    sweep_p.add_argument("spec", help="TOML file: preset or scene, [set], [derive], [axes] (README: Parameter sweeps)")
+    sweep_p.add_argument("spec", help="TOML file: preset or scene, [set], [derive], [axes] (README: sweeps)")
     sweep_p.add_argument("--out", default=None, help="writes cases/, sweep.csv, sweep.json and map.png here "
                                                      "(default runs/sweep-SPEC_STEM)")
-    sweep_p.add_argument("--workers", type=int, default=None, help="cases at a time on this machine (default 1)")
-    sweep_p.add_argument("--threads-per-case", type=int, default=1, help="Taichi CPU threads per case (default 1)")
+    sweep_p.add_argument("--workers", type=int, default=None, metavar="N",
+                         help="cases at a time on this machine (default 1)")
+    sweep_p.add_argument("--threads-per-case", type=int, default=1, metavar="N",
+                         help="Taichi CPU threads per case (default 1)")
     sweep_p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                          help="run the cases on this Dask cluster, e.g. tcp://host:8786 (pip install -e '.[cluster]')")
     sweep_p.add_argument("--checkpoint-seconds", type=float, default=60.0, metavar="S",
