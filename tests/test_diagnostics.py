@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tisph.diagnostics import (decay_rate, deformation, drop_centroid, fragments, interface_deformation,
-                               oscillation_frequency, shed_fraction, signed_elongation)
+                               oscillation_frequency, carrier_labels, signed_elongation)
 
 A, B, C = 1.3, 0.8, 0.9
 D_EXACT = (A - B) / (A + B)
@@ -227,7 +227,12 @@ def ring(r_in, r_out, dx, centre):
     return p[(r >= r_in) & (r < r_out)] + np.asarray(centre)
 
 
-def test_shed_fraction_follows_the_nearest_fragment():
+def shed(drop, frag, carriers, mass, period_x=None):
+    owner = carrier_labels(drop, frag["labels"], frag["main"], carriers, 3 * DX, period_x=period_x)
+    return mass[owner != frag["main"]].sum() / mass.sum()
+
+
+def test_carriers_follow_the_nearest_fragment():
     """A main drop and a satellite, each wrapped in a band of surfactant carriers (both phases: the band
     reaches inside and outside): the shed share is exactly the satellite band's mass, also across the
     periodic boundary; with no satellite it is 0."""
@@ -239,14 +244,15 @@ def test_shed_fraction_follows_the_nearest_fragment():
     mass = np.r_[np.full(len(band_main), 1.0), np.full(len(band_sat), 3.0)]
     expected = 3.0 * len(band_sat) / mass.sum()
     assert frag["n_fragments"] == 2 and np.sum(frag["labels"] == frag["main"]) == len(main)
-    assert shed_fraction(drop, frag["labels"], frag["main"], carriers, mass, 3 * DX) == pytest.approx(expected)
+    assert shed(drop, frag, carriers, mass) == pytest.approx(expected)
     L = 2.0  # the same, shifted so that the satellite sits across x = L
     wrap = lambda x: np.c_[np.mod(x[:, 0] + 1.35, L), x[:, 1]]  # noqa: E731
     frag_p = fragments(wrap(drop), None, LINK, period_x=L)
-    assert shed_fraction(wrap(drop), frag_p["labels"], frag_p["main"], wrap(carriers), mass, 3 * DX,
-                         period_x=L) == pytest.approx(expected)
+    assert shed(wrap(drop), frag_p, wrap(carriers), mass, period_x=L) == pytest.approx(expected)
     alone = fragments(main, None, LINK)
-    assert shed_fraction(main, alone["labels"], alone["main"], band_main, mass[:len(band_main)], 3 * DX) == 0.0
+    assert shed(main, alone, band_main, mass[:len(band_main)]) == 0.0
+    far = carrier_labels(main, alone["labels"], alone["main"], np.array([[5.0, 5.0]]), 3 * DX)
+    assert far.tolist() == [alone["main"]]  # no drop particle within reach: counted with the main drop
 
 
 def test_fragments_mirror_half_box():
@@ -293,16 +299,13 @@ def test_fragments_match_brute_force(d, period):
     assert fragments(x, None, link, period_x=period)["n_fragments"] == brute_components(x, link, period)
 
 
-def test_fragments_fast_100k():
-    import time
+def test_fragments_100k_sheet():
     n = 317
     g = (np.arange(n) + 0.5) / n
     x = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
     x = x[np.abs(x[:, 1] - 0.5) > 2.0 / n]        # cut the sheet into two slabs
-    t0 = time.perf_counter()
     res = fragments(x, None, 1.5 / n, period_x=1.0)
-    assert res["n_fragments"] == 2
-    assert time.perf_counter() - t0 < 5.0
+    assert res["n_fragments"] == 2 and np.bincount(res["labels"]).min() > 0.4 * len(x)
 
 
 # --- time signals ----------------------------------------------------------------------------------

@@ -11,17 +11,21 @@ inclination angle of the major axis to the flow (x) direction.
 - ``drop_centroid``        weighted centroid with the periodic wrap in x handled, and unwrapped positions.
 - ``deformation``          D, angle, a, b from the second-moment (gyration) tensor of the drop volume.
 - ``interface_deformation`` D from max/min centroid distance of interface particles (cross-check).
-- ``fragments``            connected components (break-up detection), vectorised cell hashing.
+- ``fragments``            connected components (break-up detection): scipy KD-tree pairs, graph components.
+- ``split_position``       where a piece left its parent drop (0 the middle, 1 a tip).
+- ``carrier_labels``       the fragment each surfactant carrier belongs to.
 - ``signed_elongation``    I_xx - I_zz of the shear-plane gyration tensor (oscillation signal).
 - ``oscillation_frequency``, ``decay_rate``  analysis of such a time signal.
 """
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 __all__ = ["drop_centroid", "gyration_xz", "deformation", "interface_deformation", "fragments",
+           "carrier_labels", "nearest", "split_position",
            "signed_elongation", "oscillation_frequency", "decay_rate"]
 
 
@@ -153,91 +157,41 @@ def outer_rim(x, centroid, n_sectors, period_x=None, band=None):
     return r[order[last]] + centroid
 
 
-def _pairs_within(x, link, period_x=None):
-    """Index pairs (i, j), i != j, with |x_i - x_j| < link (minimum image in x if periodic), as indices
-    into ``x[order]``; returns ``(i, j, order)``.
-
-    Cell hashing with cells >= link, particles sorted by cell key (so the gathers below stay local),
-    and for each of the half-stencil neighbour cells a searchsorted range lookup expanded to candidate
-    pairs with repeat/cumsum, then filtered by distance.
-    """
-    n, d = x.shape
-    lo = x.min(axis=0)
-    ncell = np.empty(d, dtype=np.int64)
-    cell = np.empty((n, d), dtype=np.int64)
-    for k in range(d):
-        if k == 0 and period_x is not None:
-            ncell[k] = max(int(np.floor(period_x / link)), 1)
-            cell[:, k] = np.floor(np.mod(x[:, k], period_x) / (period_x / ncell[k])).astype(np.int64) % ncell[k]
-        else:                                     # pad one empty cell each side: neighbour keys stay unique
-            cell[:, k] = np.floor((x[:, k] - lo[k]) / link).astype(np.int64) + 1
-            ncell[k] = cell[:, k].max() + 2
-    stride = np.concatenate(([1], np.cumprod(ncell[:-1]))).astype(np.int64)
-    key = sum(cell[:, k] * stride[k] for k in range(d))
-    order = np.argsort(key, kind="stable")
-    skey, cell = key[order], cell[order]
-    cols = [np.ascontiguousarray(x[order, k]) for k in range(d)]
-    I, J = [], []
-    for off in itertools.product((-1, 0, 1), repeat=d):
-        if off < (0,) * d:                        # half stencil: each cell pair visited once
-            continue
-        if period_x is not None:
-            qk = skey - cell[:, 0] + (cell[:, 0] + off[0]) % ncell[0]
-        else:
-            qk = skey + off[0]
-        qk = qk + sum(off[k] * stride[k] for k in range(1, d))
-        start = np.searchsorted(skey, qk, "left")
-        cnt = np.searchsorted(skey, qk, "right") - start
-        tot = int(cnt.sum())
-        if tot == 0:
-            continue
-        i = np.repeat(np.arange(n), cnt)
-        j = np.repeat(start - (np.cumsum(cnt) - cnt), cnt) + np.arange(tot)
-        d2 = np.zeros(tot)
-        for k in range(d):
-            dr = cols[k][i] - cols[k][j]
-            if k == 0 and period_x is not None:
-                dr = _wrap(dr, period_x)
-            d2 += dr * dr
-        m = (d2 < link * link) & (i != j)
-        I.append(i[m])
-        J.append(j[m])
-    if not I:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64), order
-    return np.concatenate(I), np.concatenate(J), order
+def _frame(x, reach, period_x=None):
+    """Coordinates and box for a scipy KD-tree, periodic in x when ``period_x`` is given (else box None).
+    cKDTree's periodic box wraps every axis, so the other axes are shifted to start at 0 and given a box
+    longer than the data by three reaches: no pair within reach is ever found through their wrap."""
+    if period_x is None:
+        return x, None
+    y = x - np.r_[0.0, x[:, 1:].min(axis=0)]
+    y[:, 0] = np.mod(y[:, 0], period_x)
+    y[:, 0] = np.where(y[:, 0] >= period_x, 0.0, y[:, 0])  # mod can round up to the period itself
+    return y, np.r_[period_x, y[:, 1:].max(axis=0) + 3.0 * reach]
 
 
-def _components(n, i, j):
-    """Connected-component labels (0..k-1) of an undirected graph given by edge arrays, vectorised
-    union-find: hook each root to the smallest neighbouring root, then pointer-jump to full compression."""
-    lab = np.arange(n)
-    while len(i):
-        li, lj = lab[i], lab[j]
-        m = li != lj
-        i, j, li, lj = i[m], j[m], li[m], lj[m]
-        if not len(i):
-            break
-        np.minimum.at(lab, np.maximum(li, lj), np.minimum(li, lj))  # lab[x] < x for non-roots: no cycles
-        while True:
-            nxt = lab[lab]
-            if np.array_equal(nxt, lab):
-                break
-            lab = nxt
-    return np.unique(lab, return_inverse=True)[1]
+def _labels(x, link, period_x=None):
+    """Connected-component labels (0..k-1): particles linked when at most ``link`` apart."""
+    y, box = _frame(x, link, period_x)
+    pairs = cKDTree(y, boxsize=box).query_pairs(link, output_type="ndarray")
+    n = len(x)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
 
 
 def fragments(x, vol=None, link=None, period_x=None, mirror=None):
     """Break-up detection: connected components of the drop-phase particles, two particles linked when
-    closer than ``link`` (typically 1.5 dx), minimum image in x when ``period_x`` is given (a drop
-    split across the periodic boundary is one fragment). Vectorised: cell hashing + searchsorted pair
-    search + union-find with pointer jumping; ~0.3 s (2D) / ~1 s (3D) for 1e5 particles.
+    at most ``link`` apart (typically 1.5 dx), minimum image in x when ``period_x`` is given (a drop
+    split across the periodic boundary is one fragment); scipy's KD-tree pairs and graph components.
 
     ``mirror=(axis, position)``: the particles are one half of a system symmetric about that plane
     (half box, e.g. ``(1, 0.0)`` for y = 0, particles on one side only). Counts refer to the full
     system: a fragment closer than link/2 to the plane joins its own image (one fragment, twice the
     volume); any other fragment has a separate image (two fragments). Two distinct half-fragments
     are never joined through the plane (the image distance exceeds the direct one).
-    Returns dict(n_fragments, largest_fraction = largest volume / total, volumes sorted descending).
+    Returns dict(n_fragments, largest_fraction = largest volume / total, volumes of the full system sorted
+    descending, labels (per particle), main (the label of the largest), label_volume (the volume of one
+    fragment of each label in the full system) and multiplicity (2 for a label with a separate mirror image,
+    else 1)).
     """
     x = _as_points(x)
     if link is None or link <= 0:
@@ -246,46 +200,69 @@ def fragments(x, vol=None, link=None, period_x=None, mirror=None):
     w = _weights(vol, n)
     if n == 0:
         return dict(n_fragments=0, largest_fraction=np.nan, volumes=np.zeros(0))
-    i, j, order = _pairs_within(x, float(link), period_x)
-    lab = np.empty(n, dtype=np.int64)
-    lab[order] = _components(n, i, j)
-    vols = np.bincount(lab, weights=w)
-    full = vols.copy()  # each label's volume in the full system
+    lab = _labels(x, float(link), period_x)
+    label_volume = np.bincount(lab, weights=w)
+    multiplicity = np.ones(len(label_volume), dtype=int)
     if mirror is not None:
         axis, pos = mirror
-        touch = np.zeros(len(vols), dtype=bool)
+        touch = np.zeros(len(label_volume), dtype=bool)
         touch[lab[np.abs(x[:, axis] - pos) < 0.5 * link]] = True
-        full[touch] *= 2.0
-        vols = np.concatenate((2.0 * vols[touch], vols[~touch], vols[~touch]))
-    vols = np.sort(vols)[::-1]
+        label_volume[touch] *= 2.0  # joined with its image
+        multiplicity[~touch] = 2  # it and its image
+    vols = np.sort(np.repeat(label_volume, multiplicity))[::-1]
     return dict(n_fragments=int(len(vols)), largest_fraction=float(vols[0] / vols.sum()), volumes=vols,
-                labels=lab, main=int(np.argmax(full)))
+                labels=lab, main=int(np.argmax(label_volume)), label_volume=label_volume,
+                multiplicity=multiplicity)
 
 
-def shed_fraction(x_drop, labels, main, x_carrier, mass, reach, period_x=None):
-    """Share of the surfactant mass that left with the smaller fragments (tip streaming): each carrier
-    (a particle with m_s != 0, of either phase) belongs to the fragment of its nearest drop particle within
-    ``reach``; carriers with none that close count with the main drop. ``labels``/``main`` from fragments()."""
+def carrier_labels(x_drop, labels, main, x_carrier, reach, period_x=None):
+    """The fragment of each surfactant carrier (a particle with m_s != 0, of either phase): that of its
+    nearest drop particle within ``reach``; carriers with none that close count with the main drop.
+    ``labels``/``main`` from fragments()."""
     x_drop, x_carrier = _as_points(x_drop), _as_points(x_carrier)
-    total = float(np.sum(mass))
-    if total == 0.0 or len(x_drop) == 0:
-        return 0.0
-    n_drop = len(x_drop)
-    i, j, order = _pairs_within(np.concatenate((x_drop, x_carrier)), float(reach), period_x)
-    i, j = order[i], order[j]
-    keep = (i < n_drop) & (j >= n_drop)  # drop particle i, carrier j (each unordered pair appears once
-    keep_r = (j < n_drop) & (i >= n_drop)  # in one of the two orientations)
-    drop_idx = np.concatenate((i[keep], j[keep_r]))
-    carrier = np.concatenate((j[keep], i[keep_r])) - n_drop
-    dr = x_carrier[carrier] - x_drop[drop_idx]
+    if len(x_drop) == 0 or len(x_carrier) == 0:
+        return np.full(len(x_carrier), main)
+    y, box = _frame(np.concatenate((x_drop, x_carrier)), reach, period_x)  # one frame for both sets
+    dist, nearest = cKDTree(y[:len(x_drop)], boxsize=box).query(y[len(x_drop):], distance_upper_bound=reach)
+    out = np.full(len(x_carrier), main)
+    found = np.isfinite(dist)
+    out[found] = labels[nearest[found]]
+    return out
+
+
+def nearest(x_from, x_to, period_x=None):
+    """For each point of ``x_to``, the index of its nearest point of ``x_from`` (minimum image in x)."""
+    y, box = _frame(np.concatenate((x_from, x_to)), float(np.ptp(np.concatenate((x_from, x_to)), axis=0).max())
+                    + 1.0, period_x)
+    return cKDTree(y[:len(x_from)], boxsize=box).query(y[len(x_from):])[1]
+
+
+def split_position(x_parent, vol, piece, period_x=None):
+    """Where a piece left its parent: s = |(p - c) . e| / L, p the midpoint of the piece's closest pair with
+    the parent's other particles, c the parent's centroid, e its major axis in the shear plane and L its
+    half-length along e (``x_parent``: all the parent's particles now; ``piece``: mask of the piece's).
+    0 is the middle (a neck pinching centrally), 1 a tip. Clipped to 1: a thread longer than half the period
+    in x has no well-defined centroid, and its midpoint can then project past its half-length."""
+    x_parent = _as_points(x_parent)
+    I, centre = gyration_xz(x_parent, vol, period_x)
+    axis = np.linalg.eigh(I)[1][:, -1]
+    rest, own = x_parent[~piece], x_parent[piece]
+    j = nearest(rest, own, period_x)
+    gap = rest[j] - own
     if period_x is not None:
-        dr[:, 0] = _wrap(dr[:, 0], period_x)
-    dist = np.einsum("ij,ij->i", dr, dr)
-    by = np.lexsort((dist, carrier))  # per carrier, nearest drop particle first
-    first = np.unique(carrier[by], return_index=True)[1]
-    nearest_label = np.full(len(x_carrier), main)
-    nearest_label[carrier[by][first]] = labels[drop_idx[by][first]]
-    return float(np.sum(mass[nearest_label != main]) / total)
+        gap[:, 0] = _wrap(gap[:, 0], period_x)
+    k = int(np.argmin(np.einsum("ij,ij->i", gap, gap)))
+    midpoint = own[k] + 0.5 * gap[k]
+    plane = [0, x_parent.shape[1] - 1]
+
+    def along(r):  # projection on e of r - c (minimum image in x)
+        r = (r - centre)[..., plane]
+        if period_x is not None:
+            r[..., 0] = _wrap(r[..., 0], period_x)
+        return r @ axis
+
+    half = np.abs(along(x_parent)).max()
+    return float(min(abs(along(midpoint)) / half, 1.0)) if half > 0 else 0.0
 
 
 def signed_elongation(x, vol=None, period_x=None):

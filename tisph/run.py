@@ -171,7 +171,8 @@ class Runner:
         row.update({k: v for k, v in sim.measure().items() if k != "momentum"})
         row.update(self.live.current())
         snap = sim.snapshot()  # once per output: the scene's columns and the last good state share it
-        row.update(self.prep.scene.columns(sim, self.prep.values, snap))
+        row.update(self.prep.scene.columns(sim, self.prep.values, snap, self.last_good))
+        row.update(self.prep.scene.history_columns(self.history + [row]))
         self.csv.append(row)
         self.history.append(row)
         self.last_good = snap

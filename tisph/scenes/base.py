@@ -60,9 +60,14 @@ class Scene:
         (for the memory estimate). Both by default, an upper bound; scenes that know better override it."""
         return True, True
 
-    def columns(self, sim, values: dict, snap: dict) -> dict:
+    def columns(self, sim, values: dict, snap: dict, previous: dict | None = None) -> dict:
         """Scene-specific diagnostics at an output time (one row of diagnostics.csv); snap is the output's
-        sim.snapshot(), taken once by the caller."""
+        sim.snapshot(), taken once by the caller, previous the snapshot of the row before (None at the first
+        row, or where the caller keeps none)."""
+        return {}
+
+    def history_columns(self, rows: list) -> dict:
+        """Columns that depend on the rows so far (the current one last), added to the current row."""
         return {}
 
     def metrics(self, sim, values: dict, history: list) -> dict:

@@ -78,7 +78,7 @@ class Couette(Scene):
         ref = exact_fn(z)
         return float(np.sqrt(np.mean((u - ref) ** 2) / np.mean(ref**2)))
 
-    def columns(self, sim, values, snap):
+    def columns(self, sim, values, snap, previous=None):
         return {"profile_l2_error": self.profile_error(snap, lambda z: self.exact(sim, z))}
 
     def metrics(self, sim, values, history):

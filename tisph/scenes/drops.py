@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .. import diagnostics
+from .. import diagnostics, regime
 from ..params import InputError, Param
 from ..setup import FLUID, Phase, Setup
 from .base import Scene, check_resolution, fill_box, lattice_count, support_in_dx, with_numerics
@@ -89,8 +89,9 @@ def capillary_mode_2d(n, rho_d, rho_b, eta_d, eta_b) -> complex:
     return complex(s)
 
 
-def drop_columns(sim, snap: dict) -> dict:
-    """Deformation (second moments, boundary cross-check), volume and fragments of phase 1; with surfactant
+def drop_columns(sim, snap: dict, previous: dict | None = None) -> dict:
+    """Deformation (second moments, boundary cross-check), volume, fragments and droplet splits of phase 1
+    (tisph/regime.py; ``previous``: the snapshot of the previous row, None at the first); with surfactant
     also `surfactant_shed`, the share of m_s that left with the smaller fragments (tip streaming)."""
     drop = (snap["kind"] == FLUID) & (snap["phase"] == 1)
     period, dx = sim.grid.length[0], sim.setup.dx
@@ -103,16 +104,26 @@ def drop_columns(sim, snap: dict) -> dict:
     rim = diagnostics.outer_rim(x, centre, n_sectors=max(8, int(2 * np.pi * shape["b"] / (3 * dx))),
                                 period_x=period, band=dx)
     cross = diagnostics.interface_deformation(rim, centre, period_x=period, band=dx)
-    frag = diagnostics.fragments(x, vol, link=1.5 * dx, period_x=period, mirror=(1, 0.0) if half else None)
+    link, mirror = 1.5 * dx, (1, 0.0) if half else None
+    frag = diagnostics.fragments(x, vol, link=link, period_x=period, mirror=mirror)
     out = {"D": shape["D"], "angle_deg": shape["angle_deg"], "D_iface": cross["D_iface"],
            "drop_volume": float(vol.sum()) * (2 if half else 1),
            "elongation": diagnostics.signed_elongation(x, vol, period_x=period),
            "n_fragments": frag["n_fragments"], "largest_fraction": frag["largest_fraction"]}
+    gamma = None
     if "surfactant_mass" in snap:
         carrier = (snap["kind"] == FLUID) & (snap["surfactant_mass"] != 0.0)
-        out["surfactant_shed"] = diagnostics.shed_fraction(x, frag["labels"], frag["main"], snap["x"][carrier],
-                                                           snap["surfactant_mass"][carrier],
-                                                           sim.numerics.support, period_x=period)
+        mass = snap["surfactant_mass"][carrier]
+        owner = diagnostics.carrier_labels(x, frag["labels"], frag["main"], snap["x"][carrier],
+                                           sim.numerics.support, period_x=period)
+        out["surfactant_shed"] = float(mass[owner != frag["main"]].sum() / mass.sum()) if mass.sum() else 0.0
+        gamma = regime.enrichment(owner, mass, snap["area"][carrier], len(frag["label_volume"]))
+    before = None
+    if previous is not None:
+        x_before = previous["x"][drop]
+        before = diagnostics.fragments(x_before, previous["vol"][drop], link=link, period_x=period,
+                                       mirror=mirror) | {"x": x_before}
+    out.update(regime.split_columns(x, vol, frag, before, sim.dim, dx, period, gamma))
     return out
 
 
@@ -168,8 +179,8 @@ class StaticDrop(DropAtRest):
     default_t_end = 5.0
     params = with_numerics(*rest_params())
 
-    def columns(self, sim, values, snap):
-        return {"laplace_dp": laplace_jump(sim, snap), **drop_columns(sim, snap)}
+    def columns(self, sim, values, snap, previous=None):
+        return {"laplace_dp": laplace_jump(sim, snap), **drop_columns(sim, snap, previous)}
 
     def metrics(self, sim, values, history):
         t = np.array([h["t"] for h in history])
@@ -213,8 +224,8 @@ class OscillatingDrop(DropAtRest):
         s = capillary_mode_2d(2, values["density_ratio"], 1.0, eta_b * values["viscosity_ratio"], eta_b)
         return s.imag, -s.real
 
-    def columns(self, sim, values, snap):
-        return drop_columns(sim, snap)
+    def columns(self, sim, values, snap, previous=None):
+        return drop_columns(sim, snap, previous)
 
     def metrics(self, sim, values, history):
         """frequency_exact / frequency_rel_error: against Lamb's inviscid frequency (kept for comparison with

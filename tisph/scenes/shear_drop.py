@@ -7,6 +7,7 @@ half_y (3D): only y >= 0 is simulated, with symmetry planes at y = 0 and y = Ly/
 """
 import numpy as np
 
+from .. import regime
 from ..params import InputError, Param
 from ..setup import FLUID, Phase, Setup
 from .drops import drop_columns
@@ -76,12 +77,17 @@ class ShearDrop(Scene):
     def interface_options(self, values):
         return True, values["gamma0"] > 0.0  # surfactant_model: None for a clean interface
 
-    def columns(self, sim, values, snap):
-        return drop_columns(sim, snap)
+    def columns(self, sim, values, snap, previous=None):
+        return drop_columns(sim, snap, previous)
+
+    def history_columns(self, rows):
+        return {"regime": regime.classify(rows)}
 
     def metrics(self, sim, values, history):
         last = history[-1]
-        out = {k: last[k] for k in ("D", "angle_deg", "D_iface", "n_fragments", "largest_fraction") if k in last}
+        out = {k: last[k] for k in ("D", "angle_deg", "D_iface", "n_fragments", "largest_fraction", "n_droplets",
+                                    "regime") if k in last}
+        out["splits"] = regime.confirmed_splits(history)  # persistent splits of each kind (tisph/regime.py)
         if "surfactant_mass" in last:
             out["surfactant_mass_rel_drift"] = last["surfactant_mass"] / history[0]["surfactant_mass"] - 1.0
             out["gamma_max"], out["gamma_max_smooth"] = last["gamma_max"], last["gamma_max_smooth"]

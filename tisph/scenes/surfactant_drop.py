@@ -52,7 +52,7 @@ class SurfactantDiffusion(DropAtRest):
         k = values["mode"]
         return (k * k if dim == 2 else k * (k + 1)) / values["Pe_s"]
 
-    def columns(self, sim, values, snap):
+    def columns(self, sim, values, snap, previous=None):
         """Area-weighted least-squares fit mode_mean + mode_amplitude * mode on all interface particles."""
         rim = (snap["kind"] == FLUID) & (snap["has_normal"] == 1)
         f = mode_shape(snap["x"][rim], values["mode"])
