@@ -61,6 +61,15 @@ def test_gamma_colours_the_interface_and_adds_a_colour_bar():
     assert colour_fraction(coloured, render.PHASE_COLOURS[1]) < colour_fraction(plain, render.PHASE_COLOURS[1])
 
 
+def test_gamma_range_ignores_band_edge_spikes():
+    """A few band-edge particles with Gamma = 40 among a surface at 1..2 do not set the colour range."""
+    n = 500
+    gamma = np.r_[np.linspace(1.0, 2.0, n - 3), 40.0, 35.0, 30.0]
+    snap = {"gamma": gamma, "has_normal": np.ones(n, int), "kind": np.zeros(n, int)}
+    lo, hi = render.gamma_limits(snap)
+    assert lo == 0.0 and 1.9 < hi <= 2.0
+
+
 @pytest.mark.parametrize("flag", ["interface", "has_normal", "normal_mag", None])
 def test_interface_mask_uses_what_the_snapshot_has(flag):
     snap = snapshot(gamma=True, flag=flag or "unused")

@@ -72,11 +72,16 @@ def _marker_size(ax, x_range, z_range, dx) -> float:
     return max(0.25, (MARKER_SCALE * dx * points_per_unit) ** 2)
 
 
+GAMMA_PERCENTILE = 98.0  # the top of the Gamma colour range: particles above it show in the top colour
+
+
 def gamma_limits(snap: dict) -> tuple[float, float]:
-    """Colour range for Gamma: 0 to the largest finite interface value (at least a tiny positive number)."""
+    """Colour range for Gamma: 0 to the GAMMA_PERCENTILE-th percentile of the finite interface values (at
+    least a tiny positive number). Not the maximum: particles at the edge of the band, with a tiny area A,
+    carry single spikes of m_s / A (README, Known limits) that would squeeze the whole surface into one colour."""
     gamma = np.asarray(snap["gamma"], float)[interface_mask(snap)]
     gamma = gamma[np.isfinite(gamma)]
-    return 0.0, float(max(gamma.max() if gamma.size else 0.0, 1e-12))
+    return 0.0, float(max(np.percentile(gamma, GAMMA_PERCENTILE) if gamma.size else 0.0, 1e-12))
 
 
 def arrow_sample(snap: dict, keep, cell: float):
