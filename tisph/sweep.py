@@ -35,7 +35,7 @@ from .params import InputError
 from .sweep_spec import Case, Sweep, load
 from .validate import last_line, provenance, tisph_process
 
-COLUMNS = ("regime", "D", "n_fragments", "largest_fraction", "surfactant_shed", "wall_s")  # from summary.json
+COLUMNS = ("regime", "D", "n_fragments", "n_droplets", "largest_fraction", "surfactant_shed", "wall_s")  # summary.json
 FINISHED = ("ok", "failed")  # summary statuses of a case that is done
 EXIT_CODES = {"ok": 0, "failed": 3}  # of a finished case whose exit code was not recorded
 REGIMES = {"steady": ("o", "tab:blue"), "breakup": ("X", "tab:red"), "tip_streaming": ("^", "tab:purple"),
