@@ -10,7 +10,11 @@ Stages, in order of value, planned to fit --budget-s (default 540 s of wall time
   2. fig2-clean and fig2-surfactant, 3D half box, T = 10, at one R/dx for both, the highest that fits (ideally
      >= 15), each `python -m tisph run --preset P --dim 3 --res R --set half_y=true --t-end 10 --arch A
      --no-render` in a subprocess, tabulated with paper_cases' load_run / tabulate (means over the last third);
-  3. fig7-tipstreaming, 3D half box, T = 12 (its preset's end time), at the highest R/dx that fits (ideally >= 10).
+  3. fig7-tipstreaming, 3D half box, T = 12 (its preset's end time), at the highest R/dx that fits (ideally >= 10);
+  4. with --map SPEC (e.g. sweeps/fig8-3d.toml, the paper's Fig. 8 in 3D at R/dx 8): that sweep's cases, with
+     the time left, as `python -m tisph sweep SPEC --out WORK/map` (its own session; SIGINT to the group at the
+     timeout, so the running case checkpoints), then `--map-only` for the table and map.png of what finished
+     (each case's regime, tisph/regime.py). For a map-only campaign: --sizes 0 --cases "" --map SPEC.
 The estimate of a job: particles x steps x (seconds per particle-step) + compile + start-up + output rows.
 Particles: Scene.estimate_particles (else the box lattice plus wall layers); steps: t_end / dt, dt from the
 limits of numerics.derive on a res-4 build, each limit recomputed at the target h (CFL ~ h, viscous ~ h^2,
@@ -77,7 +81,7 @@ SIZES, TINY_SIZES = (250_000, 1_000_000, 4_000_000), (5_000,)
 PRECISIONS = ("f32", "f64")
 SMALL_RES = 4  # the build whose dt limits are scaled to the target resolution
 MARGIN = 1.1  # planned seconds = estimate x MARGIN
-OUTPUTS = ("campaign.json", "campaign.md", "throughput.png", "cases.png", "final_states.png")  # all in --out
+OUTPUTS = ("campaign.json", "campaign.md", "throughput.png", "cases.png", "final_states.png", "map.png")  # in --out
 
 
 @dataclass(frozen=True)
@@ -313,15 +317,35 @@ def throughput_estimate(job: Job, quick: bool, model: CostModel) -> Job:
 
 def case_job(preset: str, res: int, precision: str, t_end: float | None, model: CostModel, group: str) -> Job:
     scene, values, preset_t_end = resolve(preset)
-    t_end = t_end or preset_t_end
+    return estimate_job("case", preset, scene, values, res, precision, t_end or preset_t_end, model, group)
+
+
+def estimate_job(stage, name, scene, values, res, precision, t_end, model: CostModel, group: str) -> Job:
+    """A run's Job: particles, steps and the cost model's seconds (start-up, compile, steps, output rows)."""
     n_total, n_fluid = particles(scene, values, res)
     ts = time_steps(scene, values, res, t_end)
     sub = 1.0 + 0.5 * (ts["surfactant_substeps"] - 1)  # each extra surfactant sub-step: about half a step (ASSUMED)
     step = model.step_s(precision, n_fluid, n_total, surfactant=ts["surfactant"]) * (sub if ts["surfactant"] else 1)
     est = model.startup_s + model.compile_s[precision] + ts["steps"] * step + (min(ROWS, ts["steps"]) + 2) * model.row_s * n_total
     note = f"dt {ts['dt']:.3g} (" + ", ".join(f"{k} {v:.3g}" for k, v in ts["limits"].items() if v < math.inf) + ")"
-    return Job("case", preset, precision, res, n_total, n_fluid, ts["steps"], t_end, est, note=note, group=group,
+    return Job(stage, name, precision, res, n_total, n_fluid, ts["steps"], t_end, est, note=note, group=group,
                surfactant=ts["surfactant"], substep_factor=sub if ts["surfactant"] else 1.0)
+
+
+def map_jobs(spec: Path, work: Path, model: CostModel) -> list[Job]:
+    """Stage 4: a Job per case of the sweep spec (a 3D map of the drop in shear), estimated like the cases."""
+    from tisph.scenes import SCENES
+    from tisph.sweep_spec import load
+
+    jobs = []
+    for case in load(spec, work / "map").cases:
+        arg = dict(zip(case.arguments[1::], case.arguments[2::]))  # option -> its value
+        if arg.get("--dim") != str(DIM):
+            raise SystemExit(f"--map {spec}: a {DIM}D spec is needed (dim = {arg.get('--dim')})")
+        precision = arg.get("--precision", "f64")
+        jobs.append(estimate_job("map", case.name, SCENES["shear_drop"], case.parameters, float(arg["--res"]),
+                                 precision, case.t_end, model, "map"))
+    return jobs
 
 
 def allocate(groups, cost, left: float) -> dict:
@@ -439,16 +463,20 @@ def child_env() -> dict:
     return dict(os.environ, TI_SKIP_VERSION_CHECK="ON", PYTHONUNBUFFERED="1")
 
 
-def wait(proc, timeout: float, grace: float) -> tuple[int, bool]:
-    """(exit code, timed out): SIGTERM at the timeout, SIGKILL `grace` seconds later."""
+def wait(proc, timeout: float, grace: float, group: bool = False) -> tuple[int, bool]:
+    """(exit code, timed out): SIGTERM at the timeout (group: SIGINT to the process group, as Ctrl-C sends it,
+    for a sweep started in its own session), SIGKILL `grace` seconds later."""
     try:
         return proc.wait(timeout=max(timeout, 1.0)), False
     except subprocess.TimeoutExpired:
-        proc.send_signal(signal.SIGTERM)
+        if group:
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGTERM)
         try:
             return proc.wait(timeout=grace), True
         except subprocess.TimeoutExpired:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL) if group else proc.kill()
             return proc.wait(), True
 
 
@@ -522,6 +550,25 @@ def case_report(out: Path, job: Job) -> dict:
         except SystemExit as err:
             report["table_note"] = str(err)
     return report
+
+
+def run_map(spec: Path, args, timeout: float, grace: float) -> dict:
+    """Stage 4: the sweep in its own session under the timeout, then its table and map of what finished."""
+    out = args.work / "map"
+    sweep = [sys.executable, "-m", "tisph", "sweep", str(spec), "--out", str(out)]
+    log = args.work / "map.log"
+    start = time.perf_counter()
+    with open(log, "w") as f:
+        proc = subprocess.Popen([*sweep, "--workers", "1"], cwd=ROOT, stdout=f, stderr=subprocess.STDOUT,
+                                env=child_env(), start_new_session=True)
+        rc, timed_out = wait(proc, timeout, grace, group=True)
+        drawn = subprocess.run([*sweep, "--map-only"], cwd=ROOT, stdout=f, stderr=subprocess.STDOUT, env=child_env())
+    table = json.loads((out / "sweep.json").read_text()) if (out / "sweep.json").exists() else {}
+    if (out / "map.png").exists():
+        shutil.copy(out / "map.png", args.out / "map.png")
+    return {"spec": str(spec), "command": " ".join(["python"] + sweep[1:]), "exit": rc, "map_only_exit":
+            drawn.returncode, "timed_out": timed_out, "timeout_s": timeout, "process_wall_s": time.perf_counter() - start,
+            "rows": table.get("rows", []), "log_tail": log.read_text(errors="replace")[-1500:]}
 
 
 # ---- record, tables, pictures -------------------------------------------------------------------------
@@ -693,7 +740,15 @@ def write_markdown(record: dict, out: Path):
     parts = head + ["## Throughput (clean drop, half 8R x 4R x 4R box, one process per row)", "",
                     throughput_table(record["throughput"]), "",
                     "## Paper cases (3D half box; means over the last third of each run)", "",
-                    cases_table(record["cases"]), "", "## Plans", ""]
+                    cases_table(record["cases"]), ""]
+    if "map" in record:
+        m = record["map"]
+        parts += [f"## Map: `{m['command']}` ({'timed out, ' if m['timed_out'] else ''}{m['process_wall_s']:.0f} s; "
+                  "map.png)", "", "| case | status | regime | D | n_droplets | surfactant_shed | wall s |",
+                  "|---|---|---|---|---|---|---|"]
+        parts += [f"| {r['case']} | {r['status']} | {r['regime']} | {r['D']} | {r['n_droplets']} | "
+                  f"{r['surfactant_shed']} | {r['wall_s']} |" for r in m["rows"]] + [""]
+    parts += ["## Plans", ""]
     for name, plan in record["plans"].items():
         parts += [f"### {name}", "", plan["model"].replace("\n", "  \n"), "", plan["table"], ""]
     (out / "campaign.md").write_text("\n".join(parts) + "\n")
@@ -718,6 +773,8 @@ def main(argv=None) -> int:
     ap.add_argument("--t-end", type=float, default=None, help="end time of every case (default: the presets'; "
                                                               f"--tiny {TINY_T_END})")
     ap.add_argument("--case-timeout-s", type=float, default=None, help="cap on one case's timeout (seconds)")
+    ap.add_argument("--map", default=None, metavar="SPEC", help="stage 4: this sweep spec's cases (3D) with the time "
+                                                               "left, e.g. sweeps/fig8-3d.toml")
     ap.add_argument("--commit", default=None, help="the git commit to record (default: git rev-parse HEAD, "
                                                    "else $TISPH_COMMIT)")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
@@ -749,7 +806,9 @@ def main(argv=None) -> int:
     model = CostModel.initial(args.arch, args.tiny, args.out)
     tjobs = throughput_jobs(sizes, PRECISIONS, args.tiny, model)
     left = fit_throughput(tjobs, args.budget_s - reserve - grace)
-    plan = tjobs + plan_cases(groups, args, model, left, {})
+    mjobs = map_jobs(Path(args.map), args.work, model) if args.map else []
+    map_reserve = min(sum(j.est_s for j in mjobs) * MARGIN, left / 2) if mjobs else 0.0  # what the cases leave it
+    plan = tjobs + plan_cases(groups, args, model, left - map_reserve, {}) + mjobs
     header = (f"gpu_campaign plan: arch {args.arch}{', tiny dry run' if args.tiny else ''}, budget "
               f"{args.budget_s:.0f} s wall for the whole campaign ({reserve:.0f} s kept for tables and pictures, "
               f"{grace:.0f} s for a timed-out case to stop)\n" + model_lines(model))
@@ -808,7 +867,7 @@ def main(argv=None) -> int:
     done: dict = {}
     replans = 0
     while not wrong_backend:  # stages 2 and 3: re-planned before every case with what has been measured
-        jobs = plan_cases(groups, args, model, remaining() - grace, done)
+        jobs = plan_cases(groups, args, model, remaining() - grace - map_reserve, done)
         if not any(j.status == "planned" for j in jobs):
             for j in jobs:
                 done[j.name] = j.res
@@ -821,7 +880,7 @@ def main(argv=None) -> int:
                                                       "jobs": [asdict(j) for j in jobs], "cost_model": model.as_dict()}
         job = next(j for j in jobs if j.status == "planned")
         later = sum(j.est_s * MARGIN for j in jobs if j.status == "planned" and j is not job)
-        timeout = remaining() - grace - later
+        timeout = remaining() - grace - later - map_reserve
         if args.case_timeout_s:
             timeout = min(timeout, args.case_timeout_s)
         print(f"[{time.perf_counter() - start:5.0f} s] {job.name} R/dx={job.res}: {job.n_fluid:,} fluid particles, "
@@ -840,6 +899,17 @@ def main(argv=None) -> int:
         print(f"    {r['status']}: t = {r.get('t_reached', 0):.3g}, {r.get('steps', 0)} steps, "
               f"{(r.get('particle_steps_per_s') or 0) / 1e6:.3g} M particle-steps/s"
               + (f", D = {t['D_mean']:.3f}, angle {t['angle_deg_mean']:.1f}" if "D_mean" in t else ""), flush=True)
+        write_record(record, args.out)
+    if mjobs and not wrong_backend:  # stage 4: the map with what is left
+        timeout = remaining() - grace
+        print(f"[{time.perf_counter() - start:5.0f} s] map {args.map}: {len(mjobs)} cases (estimate "
+              f"{sum(j.est_s for j in mjobs):.0f} s, timeout {timeout:.0f} s)", flush=True)
+        record["map"] = run_map(Path(args.map), args, timeout, grace)
+        done_rows = [r for r in record["map"]["rows"] if r["status"] in ("ok", "failed")]
+        print(f"    {len(done_rows)} of {len(mjobs)} cases finished: "
+              + ", ".join(f"{r['case']} {r['regime']}" for r in done_rows), flush=True)
+        if record["map"]["map_only_exit"] != 0:
+            record["errors"].append(f"map: the table/map of {args.map} could not be drawn")
         write_record(record, args.out)
     for name, fn in (("throughput.png", lambda p: chart_throughput(record["throughput"], p)),
                      ("cases.png", lambda p: chart_cases(record["cases"], p)),

@@ -95,3 +95,24 @@ def test_tiny_budget_drops_cases(tmp_path):
     cases = lambda text: [line for line in text.splitlines() if line.startswith("| case")]  # noqa: E731
     assert len(cases(roomy.stdout)) == 3 and not any("dropped" in line for line in cases(roomy.stdout))
     assert len(cases(tight.stdout)) == 3 and all("dropped" in line for line in cases(tight.stdout))
+
+
+def test_map_stage_runs_a_sweep_spec_and_returns_its_map(tmp_path):
+    """--map SPEC (stage 4) alone: the sweep's cases run in the work folder, the record carries their rows with
+    a regime each, and map.png comes back in --out; also planned with an estimate per case."""
+    spec = tmp_path / "tiny-map.toml"
+    spec.write_text('preset = "fig7-tipstreaming"\ndim = 3\nres = 3\nt_end = 0.05\narch = "cpu"\n[set]\n'
+                    'half_y = true\nLx = 6\n[derive]\nalpha_hat_ratio = "1 / (1 - beta * gamma0)"\n'
+                    "[axes]\nPe_s = [1, 100]\n")
+    args = ("--arch", "cpu", "--tiny", "--sizes", "0", "--cases", "", "--map", str(spec), "--out",
+            str(tmp_path / "out"), "--work", str(tmp_path / "work"))
+    plan = campaign(tmp_path, *args, "--plan", timeout=60)
+    assert plan.returncode == 0, plan.stderr[-2000:]
+    assert sum(line.startswith("| map | Pe_s=") for line in plan.stdout.splitlines()) == 2
+    done = campaign(tmp_path, *args, timeout=240)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    record = json.loads((tmp_path / "out" / "campaign.json").read_text())
+    rows = record["map"]["rows"]
+    assert [r["case"] for r in rows] == ["Pe_s=1", "Pe_s=100"] and not record["map"]["timed_out"]
+    assert all(r["status"] == "ok" and r["regime"] == "steady" for r in rows)
+    assert (tmp_path / "out" / "map.png").stat().st_size > 1000 and "## Map" in (tmp_path / "out" / "campaign.md").read_text()

@@ -76,6 +76,10 @@ BAD_SPECS = [
     ("inconsistent-case", BASE + "[set]\ngamma0 = 1\n[axes]\nbeta = [0.3333333333333333, 0.1]\n",
      "case beta=0.1: parameters 'alpha_hat_ratio' = 1.5 and 'beta' = 0.1 are inconsistent"),
     ("box-resolution", BASE + "[axes]\nLx = [8, 8.1]\n", "case Lx=8.1: parameter 'Lx' = 8.1 is not a whole number"),
+    ("bad-arch", BASE + 'arch = "tpu"\n[axes]\nCa = [0.2]\n', "case Ca=0.2: --arch tpu: allowed one of cpu"),
+    ("vulkan-f64", BASE + 'arch = "vulkan"\nprecision = "f64"\n[axes]\nCa = [0.2]\n',
+     "--arch vulkan --precision f64: not supported"),
+    ("arch-not-a-name", BASE + "arch = 1\n[axes]\nCa = [0.2]\n", "arch = 1: allowed a name"),
 ]
 
 
@@ -109,6 +113,14 @@ def test_scheduler_without_dask_names_the_extra(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install -e '.[cluster]'" in err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_arch_and_precision_reach_every_case(tmp_path):
+    spec = write(tmp_path, BASE + 'arch = "cpu"\nprecision = "f32"\n[axes]\nCa = [0.2, 0.3]\n')
+    plan = sweep_module.load(spec, tmp_path / "out")
+    for case in plan.cases:
+        i = case.arguments.index("--arch")
+        assert case.arguments[i:i + 4] == ("--arch", "cpu", "--precision", "f32")
 
 
 def test_union_of_axis_tables_without_duplicates(tmp_path):

@@ -4,6 +4,7 @@
     dim = 2                        # optional, like `run`: 2, the preset's or the scene's res and t_end
     res = 15
     t_end = 50
+    arch = "cuda"                  # optional run options of every case: --arch, --precision
     [set]                          # fixed parameter values (--set)
     Ca = 0.4
     [derive]                       # parameters computed per case: numbers, parameter names, + - * / **, ()
@@ -35,7 +36,7 @@ from .params import RES_RANGE, InputError, parse_res
 from .presets import PRESETS, apply_preset
 from .scenes import SCENES
 
-KEYS = ("preset", "scene", "dim", "res", "t_end", "set", "derive", "axes")
+KEYS = ("preset", "scene", "dim", "res", "t_end", "arch", "precision", "set", "derive", "axes")
 OPERATORS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
              ast.Pow: operator.pow, ast.USub: operator.neg, ast.UAdd: operator.pos}
 SCALAR = (bool, int, float, str)
@@ -227,6 +228,10 @@ def build(path: Path, spec: dict, out: Path) -> Sweep:
         raise InputError(f"unknown key '{unknown[0]}': allowed {', '.join(KEYS)}")
     preset, scene = target(spec)
     dim, res, t_end = run_settings(spec, preset, scene)
+    backend = {k: spec[k] for k in ("arch", "precision") if k in spec}  # run options: --arch, --precision
+    for key, value in backend.items():
+        if not isinstance(value, str):
+            raise InputError(f"{key} = {value!r}: allowed a name, as `run --{key}` takes it")
     for table in ("set", "derive"):
         if not isinstance(spec.get(table, {}), dict):
             raise InputError(f"{table}: allowed a table [{table}] of parameter = value")
@@ -245,7 +250,7 @@ def build(path: Path, spec: dict, out: Path) -> Sweep:
     for table in tables:
         for combo in itertools.product(*table.values()):
             case = make_case(scene, preset, (dim, res, t_end), fixed, derive, dict(zip(table, combo)), axis_names,
-                             out)
+                             out, backend)
             identity = json.dumps(case.parameters, sort_keys=True)
             if identity in seen:
                 continue
@@ -259,8 +264,9 @@ def build(path: Path, spec: dict, out: Path) -> Sweep:
     return Sweep(path, label, axis_names, tuple(cases))
 
 
-def make_case(scene, preset, settings, fixed, derive, point, axis_names, out: Path) -> Case:
-    """One case: its values before derivation, the derived values, then run.prepare as the run will do."""
+def make_case(scene, preset, settings, fixed, derive, point, axis_names, out: Path, backend: dict) -> Case:
+    """One case: its values before derivation, the derived values, then run.prepare as the run will do
+    (backend: the spec's arch and precision, if it gives them)."""
     from .neighbors import DomainError
     from .run import RunRequest, prepare
 
@@ -276,11 +282,12 @@ def make_case(scene, preset, settings, fixed, derive, point, axis_names, out: Pa
         name = ",".join(f"{k}={name_text(v)}" for k, v in axes.items())
         sets = {k: set_text(v) for k, v in given.items()}
         req = RunRequest(scene=None if preset else scene.name, preset=preset, dim=dim, res=res, t_end=t_end,
-                         overrides=dict(sets), out=str(out / "cases" / name), render=False, quiet=True)
+                         overrides=dict(sets), out=str(out / "cases" / name), render=False, quiet=True, **backend)
         prep = prepare(req)
     except (InputError, DomainError) as err:
         raise InputError(f"case {label}: {err}") from None
     head = ["run", "--preset", preset] if preset else ["run", scene.name]
     arguments = (*head, "--dim", str(dim), "--res", str(res), "--t-end", repr(t_end),
+                 *itertools.chain.from_iterable((f"--{k}", v) for k, v in backend.items()),
                  *itertools.chain.from_iterable(("--set", f"{k}={v}") for k, v in sets.items()))
     return Case(name, axes, arguments, json.loads(json.dumps(prep.values)), t_end)
