@@ -2,7 +2,7 @@
 
 Every demo takes --out (default renders/<demo name>/), --arch, --quiet and the run-size options it needs
 (--res, --t-end, --frames, --max-steps, --set), is headless (matplotlib Agg, no window) and shows a progress
-bar (the runner's, or tisph.progress.Progress for the Simulation API). Imported as `_common` by the scripts in
+bar (the runner's, or tisph.progress.time_bar for the Simulation API). Imported as `_common` by the scripts in
 this folder (python puts the script's folder first on sys.path).
 """
 from __future__ import annotations

@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 import _common  # noqa: E402
 from tisph import Simulation  # noqa: E402
 from tisph.params import InputError  # noqa: E402
-from tisph.progress import Progress  # noqa: E402
+from tisph.progress import advance, time_bar  # noqa: E402
 from tisph.scenes.couette import startup_profile  # noqa: E402
 
 COUETTE_TIMES = (0.05, 0.2, 0.5, 2.0)  # the profiles drawn on couette.png (diffusion time H^2 / (pi^2 nu) = 1.6)
@@ -42,7 +42,7 @@ class Stepper:
 
     def __init__(self, sim, t_end, label, args):
         self.sim, self.budget = sim, args.max_steps
-        self.bar = None if args.quiet else Progress(t_end, label)
+        self.bar = None if args.quiet else time_bar(t_end, label)
 
     def to(self, t):
         while self.sim.t < t - 1e-12 and (self.budget is None or self.budget > 0):
@@ -50,12 +50,12 @@ class Stepper:
             if self.budget is not None:
                 self.budget -= 1
             if self.bar and self.sim.solver.steps % 20 == 0:
-                self.bar.update(self.sim.t, f"step {self.sim.solver.steps}")
+                advance(self.bar, self.sim.t, f"step {self.sim.solver.steps}")
         return self.sim.snapshot()
 
     def close(self):
         if self.bar:
-            self.bar.update(self.sim.t, f"step {self.sim.solver.steps}")
+            advance(self.bar, self.sim.t, f"step {self.sim.solver.steps}")
             self.bar.close()
 
 

@@ -1,33 +1,19 @@
-"""A dependency-free progress bar on stderr: redrawn in place on a terminal, every 10 % otherwise."""
+"""The progress bar of a run over simulated time: tqdm on stderr (redrawn in place on a terminal; in a log,
+a line every 30 s of wall time)."""
 import sys
-import time
+
+from tqdm import tqdm
 
 
-class Progress:
-    def __init__(self, total: float, label: str = "", stream=None, width: int = 30):
-        self.total, self.label, self.width = max(total, 1e-30), label, width
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.start, self.last_decile, self.last_draw = time.perf_counter(), -1, 0.0
+def time_bar(t_end: float, label: str):
+    """A tqdm bar from t = 0 to t_end; advance it with ``advance(bar, t, note)``."""
+    tty = sys.stderr.isatty()
+    return tqdm(total=t_end, desc=label, unit="t", file=sys.stderr, mininterval=0.1 if tty else 30.0,
+                bar_format="{desc} {percentage:5.1f}%|{bar:30}| t = {n:.4g} of {total:.4g} "
+                           "[{elapsed} elapsed, {remaining} left{postfix}]")
 
-    def update(self, done: float, info: str = ""):
-        frac = min(max(done / self.total, 0.0), 1.0)
-        now = time.perf_counter()
-        elapsed = now - self.start
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
-        line = f"{self.label} [{'#' * int(frac * self.width):<{self.width}}] {100 * frac:5.1f}% " \
-               f"{elapsed:6.1f}s elapsed, {eta:6.1f}s left {info}"
-        if self.tty:
-            if now - self.last_draw > 0.1 or frac >= 1.0:
-                self.stream.write("\r" + line)
-                self.stream.flush()
-                self.last_draw = now
-        elif int(frac * 10) > self.last_decile:
-            self.last_decile = int(frac * 10)
-            self.stream.write(line + "\n")
-            self.stream.flush()
 
-    def close(self):
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+def advance(bar, t: float, note: str = ""):
+    """Move the bar to simulated time t (it never moves back), with a note such as the step."""
+    bar.set_postfix_str(note, refresh=False)
+    bar.update(max(min(t, bar.total) - bar.n, 0.0))

@@ -27,7 +27,7 @@ from .params import InputError, parse_res
 from .gui import check_display
 from .live import LiveFile, LiveParameters, parse_live
 from .presets import apply_preset
-from .progress import Progress
+from .progress import advance, time_bar
 from .render import render_final
 from .scenes import SCENES
 from .solver import ARCHS, PRECISIONS, SPIRV_ARCHS, NumericalFailure, Solver, init_taichi
@@ -197,7 +197,7 @@ class Runner:
         with checkpoint.StopSignals() as signals:
             self.start()
             sim = self.sim
-            bar = None if req.quiet else Progress(req.t_end, self.prep.scene.name)
+            bar = None if req.quiet else time_bar(req.t_end, self.prep.scene.name)
             try:
                 while sim.t < req.t_end - 1e-12 and (req.max_steps is None or sim.steps < req.max_steps):
                     if signals.caught:
@@ -238,7 +238,7 @@ class Runner:
             self.next_out += req.output_interval
             self.row(self.dt)
             if bar:
-                bar.update(sim.t, f"step {sim.steps}")
+                advance(bar, sim.t, f"step {sim.steps}")
         self.frame()
         return True
 
