@@ -79,7 +79,6 @@ def load_positions(path):
 
 
 def make_app(data, opts, output_dir):
-    import numpy as np
     from pysph.base.kernels import QuinticSpline
     from pysph.base.nnps import DomainManager
     from pysph.base.utils import get_particle_array

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tisph import render
-from tisph.movie import FrameWriter, write_gif, write_mp4
+from tisph.movie import FrameWriter, picture, write_gif
 from tisph.vtk import read_pvd, write_pvd, write_vtp
 
 DX = 0.1
@@ -41,7 +41,7 @@ def colour_fraction(pixels, colour, tol=12):
 
 
 def test_frame_has_the_fixed_size_and_shows_both_phases_and_walls(tmp_path):
-    pixels = render.render_frame(snapshot(), DX, tmp_path / "f.png", "t = 0.5")
+    pixels = picture(snapshot(), DX, tmp_path / "f.png", "t = 0.5")
     assert pixels.shape == (render.FRAME_PX[1], render.FRAME_PX[0], 3)
     assert iio.imread(tmp_path / "f.png").shape[:2] == pixels.shape[:2]
     assert pixels.std() > 20  # not blank
@@ -116,14 +116,12 @@ def test_frame_writer_takes_frames_at_frame_times_and_makes_movies(tmp_path):
     assert np.allclose(times, [0, 0.1, 0.2, 0.3])
 
 
-def test_png_series_to_mp4_and_gif(tmp_path):
+def test_png_series_to_gif(tmp_path):
     pngs = []
     for k in range(3):
         pngs.append(tmp_path / f"{k}.png")
-        render.render_frame(snapshot(t=k), DX, pngs[-1], f"t = {k}")
-    write_mp4(pngs, tmp_path / "m.mp4")
+        picture(snapshot(t=k), DX, pngs[-1], f"t = {k}")
     write_gif(pngs, tmp_path / "m.gif", shrink=4)
-    assert iio.imread(tmp_path / "m.mp4", index=...).shape[0] == 3
     assert iio.imread(tmp_path / "m.gif", index=...).shape[:3] == (3, render.FRAME_PX[1] // 4, render.FRAME_PX[0] // 4)
 
 

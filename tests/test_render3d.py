@@ -6,7 +6,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from tisph import render, render3d
+from tisph import movie, render, render3d
 from tisph.movie import FrameWriter
 
 DX = 0.1
@@ -119,7 +119,7 @@ def gamma_frame(tmp_path_factory):
     path = tmp_path_factory.mktemp("r3d") / "frame.png"
     snap = ellipsoid(half=True, jitter=0.12)
     start = time.perf_counter()
-    pixels = render3d.render_frame_3d(snap, DX, path, "synthetic ellipsoid", velocity_scale=1.5)
+    pixels = movie.picture(snap, DX, path, "synthetic ellipsoid", velocity_scale=1.5)
     print(f"\n3D frame ({len(snap['x'])} particles, mirrored to {2 * len(snap['x'])}): "
           f"{time.perf_counter() - start:.2f} s (first frame, includes the EGL start)")
     return path, pixels
@@ -172,7 +172,7 @@ def test_final_picture_of_a_3d_run_is_the_3d_frame(tmp_path):
 
     prep = types.SimpleNamespace(setup=types.SimpleNamespace(dx=DX, dim=3), scene=types.SimpleNamespace(name="shear_drop"),
                                  values={"half_y": True, "Ca": 0.4})
-    render.render_final(ellipsoid(half=True) | {"t": 1.0}, prep, tmp_path / "final.png")
+    movie.render_final(ellipsoid(half=True) | {"t": 1.0}, prep, tmp_path / "final.png")
     pixels = iio.imread(tmp_path / "final.png")[..., :3]
     assert pixels.shape[:2] == (render3d.FRAME_PX[1], render3d.FRAME_PX[0])
     surface, particles, slab = frame_regions(pixels)

@@ -63,31 +63,6 @@ def load(path: Path) -> tuple[dict, dict, dict]:
     return solver, good, runner
 
 
-def resume_request(req):
-    """The RunRequest of the run saved in req.resume (structural settings from its config.json), with the
-    options a resume may change (RESUME_OPTIONS) taken from req; and the loaded checkpoint."""
-    from .run import RunRequest
-
-    folder = Path(req.resume)
-    try:
-        config = json.loads((folder / "config.json").read_text())
-        scene, dim, res, params = config["scene"], config["dim"], config["res"], config["parameters"]
-    except FileNotFoundError:
-        raise InputError(f"--resume {folder}: no config.json (not a run directory)") from None
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise InputError(f"--resume {folder}: config.json is unreadable ({type(err).__name__})") from None
-    loaded = load(folder / NAME)
-    saved = config.get("options", {})
-    new = RunRequest(scene=scene, dim=dim, res=res, t_end=req.t_end or config["t_end"], overrides=params,
-                     arch=config["arch"], precision=config["precision"], max_steps=req.max_steps, out=str(folder),
-                     output_interval=config["output_interval"], quiet=req.quiet,
-                     checkpoint_every=req.checkpoint_every or saved.get("checkpoint_every"),
-                     checkpoint_seconds=req.checkpoint_seconds or saved.get("checkpoint_seconds"),
-                     **{k: saved[k] for k in ("render", "frames", "vtk", "gif", "arrows", "live") if k in saved})
-    new.resume, new.frame_interval = str(folder), loaded[2].get("frame_interval")
-    return new, loaded
-
-
 def remove_stale_temporaries(folder: Path):
     """Temporary files of writes a killed run never finished (io.atomic_write: .NAME.*.tmp; frames and the
     movie: .tmp.NAME), also in frames/."""

@@ -20,6 +20,35 @@ MOVIE_FPS = 10
 GIF_SHRINK = 2  # gif frames at half the PNG size: a movie of a few hundred kB
 
 
+def painter_for(snap: dict, dx: float, half_y=None):
+    """The painter of a snapshot's frames: 2D render.FramePainter (the x-z plane); 3D render3d.Frame3DPainter
+    (drop surface, particles, x-z slice), mirroring a half box (scene parameter half_y) in y = 0."""
+    if snap["x"].shape[1] == 3:
+        from . import render3d
+
+        return render3d.Frame3DPainter(snap, dx, half_y=half_y)
+    return render.FramePainter(snap, dx)
+
+
+def picture(snap: dict, dx: float, path=None, text: str = "", half_y=None, **options) -> np.ndarray:
+    """One snapshot as a frame (options as for the painter's paint), written as a PNG when path is given;
+    returns the pixels."""
+    painter = painter_for(snap, dx, half_y)
+    pixels = painter.paint(snap, text, **options)
+    if hasattr(painter, "close"):  # the 3D painter holds offscreen plotters
+        painter.close()
+    if path is not None:
+        render.write_png(path, pixels)
+    return pixels
+
+
+def render_final(snap: dict, prep, path):
+    """The last state as a PNG, the same picture as the run's frames (phase colours, walls grey, Gamma on the
+    interface when present; 3D: drop surface, cut-open particles, x-z slice through the drop centre)."""
+    text = render.frame_text(snap, f"{prep.scene.name} {prep.setup.dim}D", prep.values)
+    picture(snap, prep.setup.dx, path, text, prep.values.get("half_y"))
+
+
 class FrameWriter:
     def __init__(self, out, n_frames: int, t_end: float, dx: float, title: str = "", params: dict | None = None,
                  pictures: bool = True, vtk: bool = False, gif: bool = False, arrows: bool = False,
@@ -120,13 +149,7 @@ class FrameWriter:
         self.movie.append_data(pixels)
 
     def _painter(self, snap):
-        """2D: render.FramePainter (the x-z plane); 3D: render3d.Frame3DPainter (drop surface, particles, x-z slice),
-        mirroring a half box (scene parameter half_y) in y = 0."""
-        if snap["x"].shape[1] == 3:
-            from . import render3d
-
-            return render3d.Frame3DPainter(snap, self.dx, half_y=self.params.get("half_y"))
-        return render.FramePainter(snap, self.dx)
+        return painter_for(snap, self.dx, self.params.get("half_y"))
 
     def finish(self) -> dict:
         """Close the movie, write the gif; returns what was written (for summary.json)."""
@@ -154,10 +177,3 @@ def open_mp4(path, fps: int = MOVIE_FPS):
     """An H.264 writer (imageio-ffmpeg) taking (height, width, 3) uint8 frames of one size."""
     return imageio.get_writer(path, fps=fps, codec="libx264", quality=7, pixelformat="yuv420p",
                               macro_block_size=16)
-
-
-def write_mp4(pngs, path, fps: int = MOVIE_FPS):
-    """An mp4 of PNG frames of equal size."""
-    with open_mp4(path, fps) as writer:
-        for p in pngs:
-            writer.append_data(np.asarray(imageio.imread(p))[..., :3])

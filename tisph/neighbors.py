@@ -24,7 +24,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from .setup import FLUID, WALL
+from .setup import WALL
 
 CELLS_PER_SUPPORT = 3  # cells per kernel support along each axis
 

@@ -175,29 +175,10 @@ class FramePainter:
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
-def render_frame(snap: dict, dx: float, path, text: str = "", **options) -> np.ndarray:
-    """One snapshot as a PNG (options as for FramePainter.paint); returns the pixels."""
-    pixels = FramePainter(snap, dx).paint(snap, text, **options)
-    write_png(path, pixels)
-    return pixels
-
-
 def write_png(path, pixels: np.ndarray):
     import imageio.v2 as imageio
 
     imageio.imwrite(path, pixels, compress_level=PNG_COMPRESSION)
-
-
-def render_final(snap: dict, prep, path):
-    """The last state as a PNG (phase colours, walls grey, Gamma on the interface when present); in 3D the
-    same picture as the 3D frames (drop surface, cut-open particles, x-z slice through the drop centre)."""
-    text = frame_text(snap, f"{prep.scene.name} {prep.setup.dim}D", prep.values)
-    if prep.setup.dim == 3:
-        from .render3d import render_frame_3d
-
-        render_frame_3d(snap, prep.setup.dx, path, text, half_y=prep.values.get("half_y"))
-    else:
-        render_frame(snap, prep.setup.dx, path, text)
 
 
 # ---- diagnostics over time -----------------------------------------------------------------------------

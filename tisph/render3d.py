@@ -355,14 +355,3 @@ class Frame3DPainter:
         cax = fig.add_axes((pos.x1 + 0.008, pos.y0, 0.01, pos.height))
         fig.colorbar(q, cax=cax).set_label("|v|", fontsize=9)
         cax.tick_params(labelsize=8)
-
-
-def render_frame_3d(snap: dict, dx: float, path=None, text: str = "", half_y=None, **options) -> np.ndarray:
-    """One 3D snapshot as a frame (options as for Frame3DPainter.paint), written as a PNG when path is given;
-    returns the pixels."""
-    painter = Frame3DPainter(snap, dx, half_y)
-    pixels = painter.paint(snap, text, **options)
-    painter.close()
-    if path is not None:
-        render.write_png(path, pixels)
-    return pixels

@@ -11,6 +11,7 @@ Exit codes: 0 finished, or interrupted by SIGINT/SIGTERM after writing a checkpo
 """
 from __future__ import annotations
 
+import json
 import platform
 import sys
 import time
@@ -19,7 +20,7 @@ from pathlib import Path
 
 
 from . import checkpoint, io
-from .movie import FrameWriter
+from .movie import FrameWriter, render_final
 from .neighbors import DomainError, NeighbourOverflow
 from .numerics import derive
 from .memory import check_memory
@@ -28,7 +29,6 @@ from .gui import check_display
 from .live import LiveFile, LiveParameters, parse_live
 from .presets import apply_preset
 from .progress import advance, time_bar
-from .render import render_final
 from .scenes import SCENES
 from .solver import ARCHS, PRECISIONS, SPIRV_ARCHS, NumericalFailure, Solver, init_taichi
 
@@ -59,7 +59,7 @@ class RunRequest:
     gui: bool = False  # interactive 2D window with sliders for the live parameters
     checkpoint_every: int | None = None  # steps between checkpoints
     checkpoint_seconds: float | None = None  # wall-clock seconds between checkpoints
-    resume: str | None = None  # set by checkpoint.resume_request: continue the run saved in this directory
+    resume: str | None = None  # set by resume_request: continue the run saved in this directory
     frame_interval: float | None = None  # a resumed run keeps its frame spacing
 
 
@@ -72,6 +72,29 @@ class Prepared:
     numerics: object
     out: Path
     live_file: LiveFile | None = None
+
+
+def resume_request(req):
+    """The RunRequest of the run saved in req.resume (structural settings from its config.json), with the
+    options a resume may change (RESUME_OPTIONS) taken from req; and the loaded checkpoint."""
+    folder = Path(req.resume)
+    try:
+        config = json.loads((folder / "config.json").read_text())
+        scene, dim, res, params = config["scene"], config["dim"], config["res"], config["parameters"]
+    except FileNotFoundError:
+        raise InputError(f"--resume {folder}: no config.json (not a run directory)") from None
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise InputError(f"--resume {folder}: config.json is unreadable ({type(err).__name__})") from None
+    loaded = checkpoint.load(folder / checkpoint.NAME)
+    saved = config.get("options", {})
+    new = RunRequest(scene=scene, dim=dim, res=res, t_end=req.t_end or config["t_end"], overrides=params,
+                     arch=config["arch"], precision=config["precision"], max_steps=req.max_steps, out=str(folder),
+                     output_interval=config["output_interval"], quiet=req.quiet,
+                     checkpoint_every=req.checkpoint_every or saved.get("checkpoint_every"),
+                     checkpoint_seconds=req.checkpoint_seconds or saved.get("checkpoint_seconds"),
+                     **{k: saved[k] for k in ("render", "frames", "vtk", "gif", "arrows", "live") if k in saved})
+    new.resume, new.frame_interval = str(folder), loaded[2].get("frame_interval")
+    return new, loaded
 
 
 def prepare(req: RunRequest) -> Prepared:
@@ -340,7 +363,7 @@ def run(req: RunRequest) -> tuple[int, dict | None]:
     try:
         resumed = None
         if req.resume:
-            req, resumed = checkpoint.resume_request(req)
+            req, resumed = resume_request(req)
         prep = prepare(req)
         if resumed and len(resumed[0]["x"]) != len(prep.setup.x):
             raise InputError(f"--resume {req.resume}: checkpoint has {len(resumed[0]['x'])} particles, the saved "
