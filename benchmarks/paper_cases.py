@@ -112,8 +112,8 @@ def tabulate(run: dict, window) -> dict:
 
 
 def markdown(rows, title) -> str:
-    head = ["case", "D (mean ± s.e.; spread/2)", "angle ° (± s.e.)", "Γ_max peak (particle / kernel-avg.)", "α_min / α0", "mean Γ / Γ0", "tip Γ / Γ0", "fragments (volume / m_s shed)",
-            "Σm_s drift", "wall s"]
+    head = ["case", "D (mean ± s.e.; spread/2)", "angle ° (± s.e.)", "Γ_max peak (particle / kernel-avg.)",
+            "α_min / α0", "mean Γ / Γ0", "tip Γ / Γ0", "fragments (volume / m_s shed)", "Σm_s drift", "wall s"]
     lines = [title, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         if r["status"] != "ok":
@@ -122,7 +122,8 @@ def markdown(rows, title) -> str:
         g = lambda k, f="{:.3g}": f.format(r[k]) if k in r else "–"  # noqa: E731
         lines.append(f"| {r['case']} | {r['D_mean']:.3f} ± {r['D_sem']:.3f}; {r['D_spread'] / 2:.3f} | "
                      f"{r['angle_deg_mean']:.1f} ± {r['angle_deg_sem']:.1f} | "
-                     f"{g('gamma_max_peak')} / {g('gamma_max_smooth_peak')} | {g('alpha_min_low')} | {g('gamma_mean')} | {g('gamma_tip')} | "
+                     f"{g('gamma_max_peak')} / {g('gamma_max_smooth_peak')} | {g('alpha_min_low')} | "
+                     f"{g('gamma_mean')} | {g('gamma_tip')} | "
                      f"{r['n_fragments_max']} ({r['volume_shed_max']:.3f} / {g('surfactant_shed_max')}) | "
                      f"{g('surfactant_mass_rel_drift', '{:.1e}')} | {r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"

@@ -82,9 +82,9 @@ def make_app(data, opts, output_dir):
     from pysph.base.kernels import QuinticSpline
     from pysph.base.nnps import DomainManager
     from pysph.base.utils import get_particle_array
+    from pysph.solver.application import Application
     from pysph.sph.basic_equations import XSPHCorrection
     from pysph.sph.scheme import WCSPHScheme
-    from pysph.solver.application import Application
 
     dx, h, rho0, c0 = data["dx"], data["h"], data["rho0"], data["c0"]
     lo, hi = data["box_lo"], data["box_hi"]

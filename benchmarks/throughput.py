@@ -205,7 +205,8 @@ def measure(cfg, arch, quick):
     # the fastest round is the best estimate of an unloaded machine
     ratios = [a / b for a, b in zip(step_ms, pass_ms)]
     return {
-        **cfg, "arch": arch, "backend": ti.lang.impl.current_cfg().arch.name, "n_fluid": setup.n_fluid, "n_wall": setup.n_wall, "n_total": sim.n,
+        **cfg, "arch": arch, "backend": ti.lang.impl.current_cfg().arch.name,
+        "n_fluid": setup.n_fluid, "n_wall": setup.n_wall, "n_total": sim.n,
         "neighbour_capacity": sim.grid.capacity, "max_neighbours": int(sim.grid.max_count[None]),
         "rounds": rounds, "steps_per_round": k_steps, "passes_per_round": m_pass,
         "ms_per_step": step, "ms_per_density_pass": dpass, "ratio_step_to_density_pass": step / dpass,
@@ -250,7 +251,8 @@ def profile(cfg, arch, quick):
     step_tasks = [r for r in rows if "density_pass" not in r["task"]]
     for r in step_tasks:
         r["density_passes"] = r["ms_per_step"] / dens if dens else None
-    return {"steps": steps, "bare_density_pass_ms": dens, "kernel_ms_per_step": sum(r["ms_per_step"] for r in step_tasks),
+    return {"steps": steps, "bare_density_pass_ms": dens,
+            "kernel_ms_per_step": sum(r["ms_per_step"] for r in step_tasks),
             "tasks": step_tasks, "stages": group_stages(step_tasks, dens)}
 
 
@@ -338,7 +340,8 @@ def chart(record, path):
     labels = [label(r) for r in results]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(15, 5))
     a1.bar(labels, [r["particle_steps_per_s"] / 1e6 for r in results], color="tab:blue")
-    for key, text, style in (("particle_steps_per_s_2d_min", "2D target", "--"), ("clean_3d_f64_min", "3D clean target", ":"),
+    for key, text, style in (("particle_steps_per_s_2d_min", "2D target", "--"),
+                             ("clean_3d_f64_min", "3D clean target", ":"),
                              ("surfactant_3d_f64_min", "3D surfactant target", "-.")):
         a1.axhline(TARGETS[key] / 1e6, ls=style, c="k", lw=1, label=f"{text} {TARGETS[key] / 1e6:g} M")
     pysph = record.get("pysph")
@@ -374,7 +377,8 @@ def table(results) -> str:
     lines = ["| case | fluid particles | neighbours (max) | particle-steps/s (median / best round) | ms/step | "
              "ms/density pass | step/pass (of medians / median per round) |", "|---|---|---|---|---|---|---|"]
     for r in results:
-        lines.append(f"| {label(r)} | {r['n_fluid']:,} | {r['max_neighbours']} | {r['particle_steps_per_s'] / 1e6:.3f} M / "
+        lines.append(f"| {label(r)} | {r['n_fluid']:,} | {r['max_neighbours']} | "
+                     f"{r['particle_steps_per_s'] / 1e6:.3f} M / "
                      f"{r['particle_steps_per_s_best_round'] / 1e6:.3f} M | {r['ms_per_step']:.2f} | "
                      f"{r['ms_per_density_pass']:.2f} | {r['ratio_step_to_density_pass']:.2f} / "
                      f"{r['ratio_median_of_rounds']:.2f} |")
@@ -443,8 +447,9 @@ def main(argv=None):
         r = run_child(cfg, args.arch, args.quick, prof=False)
         if prof:
             r["profile"] = run_child(cfg, args.arch, args.quick, prof=True)
-        print(f"{label(cfg)}: {r['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s, {r['ms_per_step']:.2f} ms/step, "
-              f"density pass {r['ms_per_density_pass']:.2f} ms, ratio {r['ratio_step_to_density_pass']:.2f}", flush=True)
+        print(f"{label(cfg)}: {r['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s, "
+              f"{r['ms_per_step']:.2f} ms/step, density pass {r['ms_per_density_pass']:.2f} ms, "
+              f"ratio {r['ratio_step_to_density_pass']:.2f}", flush=True)
         return r
 
     if "main" in sections:

@@ -41,7 +41,8 @@ def main(argv=None) -> int:
     dirs = [out / name for name, _ in RUNS]
     _common.side_by_side_movie(dirs, out / "movie.mp4")
     _common.plot_columns([(name, out / name / "diagnostics.csv") for name, _ in RUNS], out / "deformation.png",
-                         PLOT, title=f"clean vs surfactant (Ca = {laden['Ca']}, Pe_s = {laden['Pe_s']}, β = {float(laden['beta']):.3g})")
+                         PLOT, title=f"clean vs surfactant (Ca = {laden['Ca']}, Pe_s = {laden['Pe_s']}, "
+                                     f"β = {float(laden['beta']):.3g})")
     return _common.finish(0, args, [out / "movie.mp4", out / "deformation.png"])
 
 

@@ -48,9 +48,9 @@ def main(argv=None) -> int:
     if args.preset is None:
         overrides = {**SURFACTANT_CASE, **overrides}
     req = RunRequest(scene="shear_drop", preset=args.preset, dim=args.dim, res=args.res, t_end=t_end,
-                     overrides=overrides, arch=args.arch, max_steps=args.max_steps, out=args.out, render=not args.no_render,
-                     quiet=args.quiet, frames=args.frames, vtk=args.vtk, gif=args.gif, arrows=args.arrows,
-                     live=args.live, gui=args.gui)
+                     overrides=overrides, arch=args.arch, max_steps=args.max_steps, out=args.out,
+                     render=not args.no_render, quiet=args.quiet, frames=args.frames, vtk=args.vtk, gif=args.gif,
+                     arrows=args.arrows, live=args.live, gui=args.gui)
     code, summary = run(req)
     out = Path(args.out)
     if summary is not None and not args.no_render:

@@ -157,7 +157,8 @@ def laplace(args, overrides, out) -> dict:
     fig.savefig(out / "laplace.png")
     plt.close(fig)
     return {"t": snap["t"], "laplace_dp": measured["laplace_dp"], "laplace_dp_exact": exact,
-            "laplace_rel_error": abs(measured["laplace_dp"] - exact) / exact, "max_spurious_speed": measured["max_speed"]}
+            "laplace_rel_error": abs(measured["laplace_dp"] - exact) / exact,
+            "max_spurious_speed": measured["max_speed"]}
 
 
 def main(argv=None) -> int:

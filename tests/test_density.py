@@ -6,7 +6,7 @@ Measured |rho/rho0 - 1| (quintic spline, lattice sum): 2D 6.3e-5 (h = dx), 1.6e-
 import numpy as np
 import pytest
 
-from builders import TWO_PHASES, periodic_box, make_solver, two_phase_box
+from builders import TWO_PHASES, make_solver, periodic_box, two_phase_box
 
 # 3D at h = 1.5 dx needs L >= 3 supports = 13.5 dx: 14 particles per side
 CASES = [(2, 1.0, None), (2, 1.5, 20), (3, 1.0, None), (3, 1.5, 14)]

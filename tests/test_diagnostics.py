@@ -8,8 +8,16 @@ with the lattice): at dx = 0.02 (2D) the errors are |dD/D| <= 0.3 %, |d angle| <
 import numpy as np
 import pytest
 
-from tisph.diagnostics import (decay_rate, deformation, drop_centroid, fragments, interface_deformation,
-                               oscillation_frequency, carrier_labels, signed_elongation)
+from tisph.diagnostics import (
+    carrier_labels,
+    decay_rate,
+    deformation,
+    drop_centroid,
+    fragments,
+    interface_deformation,
+    oscillation_frequency,
+    signed_elongation,
+)
 
 A, B, C = 1.3, 0.8, 0.9
 D_EXACT = (A - B) / (A + B)

@@ -115,4 +115,5 @@ def test_map_stage_runs_a_sweep_spec_and_returns_its_map(tmp_path):
     rows = record["map"]["rows"]
     assert [r["case"] for r in rows] == ["Pe_s=1", "Pe_s=100"] and not record["map"]["timed_out"]
     assert all(r["status"] == "ok" and r["regime"] == "steady" for r in rows)
-    assert (tmp_path / "out" / "map.png").stat().st_size > 1000 and "## Map" in (tmp_path / "out" / "campaign.md").read_text()
+    assert (tmp_path / "out" / "map.png").stat().st_size > 1000
+    assert "## Map" in (tmp_path / "out" / "campaign.md").read_text()

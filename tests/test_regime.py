@@ -173,7 +173,8 @@ def test_real_runs_breakup_and_steady_and_resume_reproduces_the_columns(tmp_path
     assert run_cli(*BREAKUP, "--out", tmp_path / "split", "--max-steps", int(first["step"]) + 3,
                    "--checkpoint-every", 100000) == 0  # a checkpoint at the stop only
     assert run_cli("--resume", tmp_path / "split", "--quiet") == 0
-    assert (tmp_path / "whole" / "diagnostics.csv").read_bytes() == (tmp_path / "split" / "diagnostics.csv").read_bytes()
+    whole, split = (tmp_path / name / "diagnostics.csv" for name in ("whole", "split"))
+    assert whole.read_bytes() == split.read_bytes()
     # below critical: steady
     assert run_cli("shear_drop", "--res", "5", "--t-end", "3", "--no-render", "--quiet", "--out", tmp_path / "s") == 0
     assert json.loads((tmp_path / "s" / "summary.json").read_text())["regime"] == "steady"

@@ -170,8 +170,8 @@ def test_final_picture_of_a_3d_run_is_the_3d_frame(tmp_path):
     half box), not the 2D painter's slab about the median y (which misses a half box's drop centre)."""
     import types
 
-    prep = types.SimpleNamespace(setup=types.SimpleNamespace(dx=DX, dim=3), scene=types.SimpleNamespace(name="shear_drop"),
-                                 values={"half_y": True, "Ca": 0.4})
+    prep = types.SimpleNamespace(setup=types.SimpleNamespace(dx=DX, dim=3),
+                                 scene=types.SimpleNamespace(name="shear_drop"), values={"half_y": True, "Ca": 0.4})
     movie.render_final(ellipsoid(half=True) | {"t": 1.0}, prep, tmp_path / "final.png")
     pixels = iio.imread(tmp_path / "final.png")[..., :3]
     assert pixels.shape[:2] == (render3d.FRAME_PX[1], render3d.FRAME_PX[0])

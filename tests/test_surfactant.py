@@ -249,7 +249,8 @@ def test_normal_diffusion_smooths_across_the_band(ti_cpu):
             sim.step()
         remaining[ratio] = _band_slope(sim) / start
         assert abs(sim.measure()["surfactant_mass"] / m0 - 1.0) < 1e-13
-    print(f"across-band slope left after t = {sim.t:.3g}: D_n = 0: {remaining[0.0]:.3f}, D_n = D_s: {remaining[1.0]:.3f}")
+    print(f"across-band slope left after t = {sim.t:.3g}: "
+          f"D_n = 0: {remaining[0.0]:.3f}, D_n = D_s: {remaining[1.0]:.3f}")
     assert remaining[1.0] < 0.4 and remaining[0.0] > 0.7
 
 
@@ -390,7 +391,8 @@ def test_smoothed_gamma_max_on_a_pattern(ti_cpu):
     out = sim.measure()
     print(f"pattern peak 1.5: particle Gamma_max {out['gamma_max']:.4f}, kernel-averaged {out['gamma_max_smooth']:.4f}")
     assert 1.45 < out["gamma_max_smooth"] <= out["gamma_max"] + 1e-12
-    print(f"interface length {out['interface_area']:.4f} (2 pi R = {2 * np.pi:.4f}), mean Gamma {out['gamma_mean']:.4f}")
+    print(f"interface length {out['interface_area']:.4f} (2 pi R = {2 * np.pi:.4f}), "
+          f"mean Gamma {out['gamma_mean']:.4f}")
     assert out["interface_area"] == pytest.approx(2 * np.pi, rel=0.03)  # sum |grad c| V: the unit colour jump
     assert out["gamma_mean"] == pytest.approx(1.0, abs=0.01)  # the cos pattern averages out
 

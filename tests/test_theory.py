@@ -2,8 +2,13 @@
 coefficient, computed from first principles."""
 import pytest
 
-from tisph.theory import (C_SHAPIRA_HABER, confined_deformation, stresslet_factor, taylor_deformation,
-                          wall_strain_coefficient)
+from tisph.theory import (
+    C_SHAPIRA_HABER,
+    confined_deformation,
+    stresslet_factor,
+    taylor_deformation,
+    wall_strain_coefficient,
+)
 
 
 def test_taylor_and_stresslet_limits():

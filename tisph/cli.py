@@ -23,7 +23,8 @@ def add_run_arguments(p: argparse.ArgumentParser):
     p.add_argument("--t-end", type=float, default=None, help="end time (in units of 1/G)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene parameter (repeatable)")
     p.add_argument("--arch", default=None, help="Taichi backend: cpu (default), cuda, vulkan or metal")
-    p.add_argument("--precision", default=None, help="f64 (default; f32 on vulkan and metal, which run f32 only) or f32")
+    p.add_argument("--precision", default=None,
+                   help="f64 (default; f32 on vulkan and metal, which run f32 only) or f32")
     p.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
     p.add_argument("--out", default=None, help="output directory (default runs/SCENE-Dd)")
     p.add_argument("--output-interval", type=float, default=None, help="time between diagnostics rows")
@@ -134,8 +135,8 @@ def main(argv=None) -> int:
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    req = RunRequest(scene=args.scene, preset=args.preset, dim=2 if args.dim is None else args.dim, res=args.res, t_end=args.t_end,
-                     overrides=overrides, arch=args.arch or "cpu", precision=args.precision,
+    req = RunRequest(scene=args.scene, preset=args.preset, dim=2 if args.dim is None else args.dim, res=args.res,
+                     t_end=args.t_end, overrides=overrides, arch=args.arch or "cpu", precision=args.precision,
                      max_steps=args.max_steps, out=args.out, output_interval=args.output_interval,
                      render=not args.no_render, quiet=args.quiet, frames=args.frames, vtk=args.vtk, gif=args.gif,
                      arrows=args.arrows, live=args.live, gui=args.gui, checkpoint_every=args.checkpoint_every,

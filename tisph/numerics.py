@@ -87,7 +87,8 @@ def derive(setup: Setup, dt_factor: float = 1.0, density_variation: float = 0.01
     sound = tuple(math.sqrt(GAMMA * p0 / p.rho0) for p in setup.phases)
     rest = max(p0, 2.0 * (rho_max * U**2 + setup.capillary_pressure))
     num = Numerics(
-        h=h, dx=setup.dx, support=SUPPORT_FACTOR[setup.kernel] * h, sound_speed=sound, p0=p0, b=rest - p0, rest_pressure=rest,
+        h=h, dx=setup.dx, support=SUPPORT_FACTOR[setup.kernel] * h, sound_speed=sound, p0=p0, b=rest - p0,
+        rest_pressure=rest,
         dt_cfl0=0.25 * h / max(sound), dt_viscous=0.125 * h**2 / nu_max if nu_max > 0 else math.inf,
         dt_surface_tension=math.inf, dt_surfactant=surfactant_dt(setup, h), dt_factor=dt_factor,
         density_variation=delta, rho_min=rho_min,

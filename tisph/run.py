@@ -18,15 +18,14 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-
 from . import checkpoint, io
+from .gui import check_display
+from .live import LiveFile, LiveParameters, parse_live
+from .memory import check_memory
 from .movie import FrameWriter, render_final
 from .neighbors import DomainError, NeighbourOverflow
 from .numerics import derive
-from .memory import check_memory
 from .params import InputError, parse_res
-from .gui import check_display
-from .live import LiveFile, LiveParameters, parse_live
 from .presets import apply_preset
 from .progress import advance, time_bar
 from .scenes import SCENES
@@ -156,8 +155,9 @@ def check_checkpoint_options(req: RunRequest):
 def config_record(prep: Prepared) -> dict:
     st, req = prep.setup, prep.request
     return {
-        "scene": prep.scene.name, "preset": req.preset, "dim": req.dim, "res": req.res, "t_end": req.t_end, "arch": req.arch,
-        "precision": req.precision, "max_steps": req.max_steps, "output_interval": req.output_interval,
+        "scene": prep.scene.name, "preset": req.preset, "dim": req.dim, "res": req.res, "t_end": req.t_end,
+        "arch": req.arch, "precision": req.precision, "max_steps": req.max_steps,
+        "output_interval": req.output_interval,
         "parameters": prep.values,
         "derived": {**prep.numerics.as_dict(), "n_fluid": st.n_fluid, "n_wall": st.n_wall, "u_wall": st.u_wall,
                     "alpha": st.alpha, "phases": [asdict(p) for p in st.phases], "axes": st.axes,

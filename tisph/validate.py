@@ -61,9 +61,10 @@ def rows(quick: bool) -> list[Case]:
     """The table. Bounds: the errors measured at these resolutions with a margin of about 1.5-2 (the values
     measured are in the README's table; quick: 3D surface diffusion at R/dx = 6 is 7.4 % slow, the band is
     only ~2 particles thick there; the surface-diffusion error grows with the mode, ~(k h)^2: 0.03 %, 0.8 %,
-    1.7 % for k = 2, 3, 4 at R/dx = 20, and on the sphere 2.0 % and 5.4 % for l = 2, 3 at R/dx = 10); the Laplace jump's bound is the goal of <= 1 % at R/dx >= 20 in 2D and
-    >= 10 in 3D. The 2D drop starts from a lattice whose interface particles rearrange for t ~ 5-10 (the jump
-    rises from 0.981 at t = 1 to 0.997-1.006 after t = 6 at R/dx = 20), so the full row averages t in [5, 10]."""
+    1.7 % for k = 2, 3, 4 at R/dx = 20, and on the sphere 2.0 % and 5.4 % for l = 2, 3 at R/dx = 10); the
+    Laplace jump's bound is the goal of <= 1 % at R/dx >= 20 in 2D and >= 10 in 3D. The 2D drop starts from a
+    lattice whose interface particles rearrange for t ~ 5-10 (the jump rises from 0.981 at t = 1 to
+    0.997-1.006 after t = 6 at R/dx = 20), so the full row averages t in [5, 10]."""
     q = quick
     return [
         Case("couette-2d", "couette", 2, 10, 0.5, "L2 error of u_x(z), t = 0.5", COUETTE, "profile_l2_error",

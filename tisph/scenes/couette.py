@@ -10,8 +10,16 @@ import numpy as np
 
 from ..params import Param
 from ..setup import Phase, Setup
-from .base import (Y_BOUNDARY, Scene, box_bounds, check_resolution, fill_box, shear_box_axes, wall_layer_count,
-                   with_numerics)
+from .base import (
+    Y_BOUNDARY,
+    Scene,
+    box_bounds,
+    check_resolution,
+    fill_box,
+    shear_box_axes,
+    wall_layer_count,
+    with_numerics,
+)
 
 
 def startup_profile(z, t, U, H, nu, terms=2000):

@@ -18,6 +18,7 @@ from ..params import InputError, Param
 from ..setup import FLUID, Phase, Setup
 from .base import Scene, check_resolution, fill_box, lattice_count, support_in_dx, with_numerics
 
+
 def rest_params(La: float = 100.0, box: float = 4.0) -> tuple:
     """The parameters of a drop in a periodic box, with scene-specific defaults for La and box."""
     return (

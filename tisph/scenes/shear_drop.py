@@ -10,10 +10,19 @@ import numpy as np
 from .. import regime
 from ..params import InputError, Param
 from ..setup import FLUID, Phase, Setup
+from .base import (
+    Y_BOUNDARY,
+    Scene,
+    box_bounds,
+    check_resolution,
+    fill_box,
+    lattice_count,
+    shear_box_axes,
+    wall_layer_count,
+    with_numerics,
+)
 from .drops import drop_columns
 from .surfactant_params import SURFACTANT_PARAMS, surfactant_model
-from .base import (Y_BOUNDARY, Scene, box_bounds, check_resolution, fill_box, lattice_count, shear_box_axes,
-                   wall_layer_count, with_numerics)
 
 DROP_PARAMS = (
     Param("Ca", 0.2, "-", "capillary number G eta R / alpha (P12)", 0.01, 5.0, live=True),
