@@ -180,7 +180,8 @@ def wait_for_rows(path: Path, rows: int, proc, timeout=180):
         if path.exists() and len(path.read_text().splitlines()) > rows:
             return
         time.sleep(0.2)
-    raise AssertionError(f"run did not reach {rows} rows (rc {proc.poll()}, {proc.stderr.read() if proc.poll() else ''})")
+    err = proc.stderr.read() if proc.poll() else ""
+    raise AssertionError(f"run did not reach {rows} rows (rc {proc.poll()}, {err})")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
