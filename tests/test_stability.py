@@ -378,17 +378,30 @@ def test_rejected_live_edit_changes_nothing(ti_cpu):
 
 # ---- a sample of the stress matrix ----------------------------------------------------------------------
 def test_stress_matrix_sample(tmp_path):
+    """benchmarks/stability.py --quick: sweeps/stability-quick.toml through the sweep engine (one case stable,
+    one the density check stops, one with surfactant), each case's folder read back into stability.json/.png."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import stability
 
-    results = [stability.run_case(case, tmp_path) for case in stability.SAMPLE]
+    committed = (stability.RESULTS / "stability.json").read_bytes()
+    assert stability.main(["--quick", "--out", str(tmp_path)]) == 0
+    assert (stability.RESULTS / "stability.json").read_bytes() == committed  # a quick run writes under --out
+    assert (tmp_path / "stability.png").stat().st_size > 0
+    record = json.loads((tmp_path / "stability.json").read_text())  # written with allow_nan=False: no NaN
+    results = record["cases"]
+    assert record["specs"]["stability-quick"]["cases"] == len(results) == 3
     for res in results:
         assert res["outcome"] in ("stable", "failed"), res
         assert (res["exit_code"] == 0) == (res["outcome"] == "stable") and res["exit_code"] in (0, 3)
-        if res["outcome"] == "failed":
-            assert res["cause"] and res["t_stop"] is not None
-        json.dumps(res, allow_nan=False)  # no NaN anywhere in the record
-        if res["outcome"] == "stable":  # the volumes the densities imply: small, and not zero by construction
+        assert (tmp_path / "stability-quick" / "cases" / res["case"] / "summary.json").is_file()
+        if res["outcome"] == "failed":  # the 1 % bound, exceeded within a few steps
+            assert res["cause"] == "density check" and 0.0 < res["t_stop"] < res["t_end"], res
+            assert "density check" in res["failure"] and res["density_error_max"] is not None
+        else:  # the volumes the densities imply: small, and not zero by construction
+            assert res["t_reached"] >= res["t_end"] - 1e-9
             assert 0.0 < res["fluid_volume_rel_error"] < 0.03
-            assert "drop_volume_rel_drift" not in res or 0.0 < res["drop_volume_rel_drift"] < 0.05
+            assert 0.0 < res["drop_volume_rel_drift"] < 0.05
+            assert res["momentum_x_rel"] < 1e-8  # the symmetric shear cell: zero net x momentum
     assert {r["outcome"] for r in results} == {"stable", "failed"}
+    surfactant = [r for r in results if r.get("surfactant_rel_drift") is not None]
+    assert len(surfactant) == 1 and abs(surfactant[0]["surfactant_rel_drift"]) < 1e-10
