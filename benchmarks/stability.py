@@ -81,8 +81,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tisph import checkpoint  # noqa: E402
+from tisph.model import FLUID  # noqa: E402
 from tisph.scenes import SCENES  # noqa: E402
-from tisph.setup import FLUID  # noqa: E402
 from tisph.validate import provenance  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"

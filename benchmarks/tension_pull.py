@@ -36,9 +36,9 @@ def ellipse_perimeter(a, b):  # Ramanujan's second approximation (relative error
 
 
 def measure(dim, res, a):
+    from tisph.model import FLUID
     from tisph.numerics import derive
     from tisph.scenes import SCENES
-    from tisph.setup import FLUID
     from tisph.solver import Solver, init_taichi
 
     init_taichi("cpu", "f64")

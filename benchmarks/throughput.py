@@ -72,7 +72,7 @@ def plain_periodic_setup(res, dim=3, h_factor=1.0, kernel="quintic"):
     but for a small Taylor-Green-like velocity field (U = 0.1), so no pair is trivially zero."""
     import numpy as np
 
-    from tisph.setup import FLUID, Phase, Setup, lattice
+    from tisph.model import FLUID, Phase, Setup, lattice
 
     lengths = np.array([8.0, 4.0, 4.0][:dim])
     lo, hi = -lengths / 2, lengths / 2

@@ -1,8 +1,8 @@
 """Small set-ups built directly on `Setup` (no scene), shared by the core tests."""
 import numpy as np
 
+from tisph.model import FLUID, Phase, Setup, lattice
 from tisph.numerics import derive
-from tisph.setup import FLUID, Phase, Setup, lattice
 
 
 def periodic_box(dim, n_side, length=1.0, h_factor=1.0, phases=(Phase(1.0, 0.1),), phase_of=None,

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from builders import make_solver, two_phase_box
-from tisph.setup import FLUID, Phase, Setup, lattice
+from tisph.model import FLUID, Phase, Setup, lattice
 
 
 def random_velocity(amplitude):

@@ -85,9 +85,9 @@ def test_shear_drop_linear_start_is_the_steady_couette_flow(ti_cpu):
     (initial_flow = rest starts a Fourier transient that decays over ~Lz^2/(pi^2 nu)). res 5, Lx = 3, Lz = 4,
     Re = 1, 50 steps (t = 0.15), relative L2 of u_x - z over |z| > 1.5. Measured: rest 0.37 (the start-up
     transient), linear 3.9e-3 (the drop's disturbance)."""
+    from tisph.model import FLUID
     from tisph.numerics import derive
     from tisph.scenes import SCENES
-    from tisph.setup import FLUID
     from tisph.solver import Solver
 
     scene = SCENES["shear_drop"]

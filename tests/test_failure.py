@@ -6,7 +6,7 @@ import pytest
 
 import tisph.run
 from builders import make_solver, two_phase_box
-from tisph.setup import FLUID
+from tisph.model import FLUID
 from tisph.solver import NumericalFailure, Solver
 
 

@@ -11,9 +11,9 @@ import pytest
 
 from builders import make_solver, periodic_box
 from tisph.interface import InterfaceTerms
+from tisph.model import Phase
 from tisph.run import RunRequest, run
 from tisph.scenes.drops import capillary_mode_2d
-from tisph.setup import Phase
 from tisph.solver import init_taichi
 
 L = 3.0  # box side; the drop (R = 1) sits at the box centre C0 unless moved

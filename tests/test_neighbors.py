@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import taichi as ti
 
+from tisph.model import FLUID, WALL
 from tisph.neighbors import NeighbourGrid
-from tisph.setup import FLUID, WALL
 
 
 def brute_force(x, kind, lo, hi, axes, support):

@@ -15,8 +15,8 @@ import pytest
 
 from builders import couette_solver, make_solver, two_phase_box
 from tisph import checkpoint
+from tisph.model import FLUID
 from tisph.params import InputError
-from tisph.setup import FLUID
 from tisph.solver import GAMMA_CHECK_EVERY, NumericalFailure
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import taichi as ti
 
+from tisph.model import FLUID
 from tisph.numerics import derive
 from tisph.params import InputError
 from tisph.scenes import SCENES
 from tisph.scenes.surfactant_params import surfactant_model
-from tisph.setup import FLUID
 from tisph.solver import Solver
 from tisph.surfactant import LANGMUIR_GUARD, SurfactantModel, SurfactantTerms
 

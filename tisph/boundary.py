@@ -10,8 +10,8 @@
 """
 import taichi as ti
 
+from .model import WALL
 from .numerics import GAMMA
-from .setup import WALL
 
 
 @ti.data_oriented

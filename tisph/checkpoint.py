@@ -5,7 +5,7 @@
 - the runner's state as JSON in `runner`: next output time, last dt, diagnostics history (the rows of
   diagnostics.csv up to the checkpoint), live values and log, frame counter and interval, timings.
 
-Written atomically (io.atomic_write: temporary file, then rename), so a run killed at any moment leaves the
+Written atomically (rundir.atomic_write: temporary file, then rename), so a run killed at any moment leaves the
 previous checkpoint intact. `--resume DIR` reads DIR/config.json for the structural settings (scene, dim, res,
 parameters, precision, arch, output interval, frames), loads the checkpoint and continues in DIR; rows and
 frames written after the checkpoint are dropped and rewritten. SIGINT/SIGTERM set a flag; the run loop then
@@ -13,7 +13,7 @@ writes a final checkpoint, summary.json with status 'interrupted', and exits wit
 """
 from __future__ import annotations
 
-import io as _io
+import io
 import json
 import signal
 import time
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import io
+from . import rundir
 from .params import InputError
 
 NAME = "checkpoint.npz"
@@ -34,9 +34,9 @@ def save(path: Path, solver_state: dict, good: dict, runner: dict):
     arrays = {f"solver.{k}": np.asarray(v) for k, v in solver_state.items()}
     arrays |= {f"good.{k}": np.asarray(v) for k, v in good.items()}
     arrays["runner"] = np.array(json.dumps({"version": VERSION, **runner}))
-    buf = _io.BytesIO()
+    buf = io.BytesIO()
     np.savez(buf, **arrays)  # uncompressed: a checkpoint is written often and must be quick
-    io.atomic_write(path, buf.getvalue())
+    rundir.atomic_write(path, buf.getvalue())
 
 
 def load(path: Path) -> tuple[dict, dict, dict]:
@@ -64,7 +64,7 @@ def load(path: Path) -> tuple[dict, dict, dict]:
 
 
 def remove_stale_temporaries(folder: Path):
-    """Temporary files of writes a killed run never finished (io.atomic_write: .NAME.*.tmp; frames and the
+    """Temporary files of writes a killed run never finished (rundir.atomic_write: .NAME.*.tmp; frames and the
     movie: .tmp.NAME), also in frames/."""
     for pattern in (".*.tmp", ".tmp.*", "frames/.tmp.*"):
         for tmp in Path(folder).glob(pattern):

@@ -8,8 +8,8 @@ Wall (dummy) particles enter with the pressure, density and velocity of boundary
 """
 import taichi as ti
 
+from .model import FLUID
 from .numerics import GAMMA
-from .setup import FLUID
 
 
 @ti.data_oriented

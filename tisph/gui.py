@@ -8,8 +8,8 @@ import os
 import numpy as np
 import taichi as ti
 
+from .model import WALL
 from .params import InputError
-from .setup import WALL
 
 PHASE_RGB = (0x9EBFE0, 0xD9543A)
 WALL_RGB, RIM_RGB = 0x595959, 0x1A1A1A

@@ -23,7 +23,7 @@ Interface kernels after the colour gradient run on a compacted list of particles
 """
 import taichi as ti
 
-from .setup import FLUID
+from .model import FLUID
 
 CURVATURE_SCHEMES = ("tangential", "reproducing")
 NORMAL_THRESHOLD = 0.01  # |grad c| h below which a particle has no normal (PySPH uses the same 0.01/h)

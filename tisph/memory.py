@@ -69,7 +69,7 @@ TABLE = (
     ("fields", "sf", "real", (8, 1), "mass, rate, gamma, alpha, tau, outflow, limiter, share, grad_gamma "
                                      "(surfactant.py)"),
     ("fields", "sf", "real", (1, 0), "scratch copy of the surfactant mass (neighbors.py register)"),
-    ("host", "", "f64", (2, 2), "Setup.x, Setup.v (float64), Setup.phase, Setup.kind (int64) (scenes, setup.py)"),
+    ("host", "", "f64", (2, 2), "Setup.x, Setup.v (float64), Setup.phase, Setup.kind (int64) (scenes, model.py)"),
     ("host", "", "f64", (0, 1), "from_numpy staging: one (n, d) float64 copy at a time (solver.py _load)"),
     ("host", "sf", "f64", (1, 0), "initial Gamma per particle (Setup.initial_gamma)"),
     ("host", "", "real", (6, 6), "2 snapshots: x, v, acc, rho, p, vol (solver.py snapshot)"),

@@ -24,7 +24,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from .setup import WALL
+from .model import WALL
 
 CELLS_PER_SUPPORT = 3  # cells per kernel support along each axis
 

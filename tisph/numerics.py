@@ -20,7 +20,7 @@ import math
 from dataclasses import asdict, dataclass, replace
 
 from .kernel import SUPPORT_FACTOR
-from .setup import Setup
+from .model import Setup
 
 GAMMA = 7.0  # EOS exponent (P3)
 

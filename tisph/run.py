@@ -18,7 +18,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from . import checkpoint, io
+from . import checkpoint, rundir
 from .gui import check_display
 from .live import LiveFile, LiveParameters, parse_live
 from .memory import check_memory
@@ -140,7 +140,7 @@ def prepare(req: RunRequest) -> Prepared:
     setup = scene.build(values, req.dim, req.res)
     numerics = derive(setup, values["dt_factor"], values["density_variation"])
     out = Path(req.out or f"runs/{scene.name}-{req.dim}d")
-    io.check_writable(out)
+    rundir.check_writable(out)
     return Prepared(req, scene, values, setup, numerics, out, live_file)
 
 
@@ -181,7 +181,7 @@ class Runner:
 
     def __init__(self, prep: Prepared, resumed: tuple | None = None):
         self.prep, self.req, self.resumed = prep, prep.request, resumed
-        self.csv = io.DiagnosticsCSV(prep.out / "diagnostics.csv")
+        self.csv = rundir.DiagnosticsCSV(prep.out / "diagnostics.csv")
         self.history, self.last_good, self.sim, self.backend = [], None, None, None
         self.frames = FrameWriter.for_run(prep)
         self.schedule = checkpoint.Schedule(self.req.checkpoint_every, self.req.checkpoint_seconds)
@@ -232,7 +232,7 @@ class Runner:
                         self.save_checkpoint()
             except (NumericalFailure, NeighbourOverflow) as err:
                 status, failure = "failed", str(err)
-                io.save_state(self.prep.out / "state_last_good.npz", self.last_good)
+                rundir.save_state(self.prep.out / "state_last_good.npz", self.last_good)
             finally:
                 if bar:
                     bar.close()
@@ -378,7 +378,7 @@ def run(req: RunRequest) -> tuple[int, dict | None]:
     runner = Runner(prep, resumed)
     summary = runner.run()
     summary.update(runner.render(summary["wall_s"]))
-    io.write_json(prep.out / "summary.json", summary)
+    rundir.write_json(prep.out / "summary.json", summary)
     if summary["status"] == "failed":
         print(f"numerical failure: {summary['failure']} (last good state in {prep.out / 'state_last_good.npz'})",
               file=sys.stderr)
@@ -399,7 +399,7 @@ def write_config(prep: Prepared):
     record = config_record(prep)
     if prep.request.resume:
         checkpoint.remove_stale_temporaries(prep.out)
-        old = io.json.loads((prep.out / "config.json").read_text())
+        old = json.loads((prep.out / "config.json").read_text())
         record = {**old, "t_end": record["t_end"], "max_steps": record["max_steps"], "options": record["options"],
                   "resumed": old.get("resumed", []) + [record["command"]]}
-    io.write_json(prep.out / "config.json", record)
+    rundir.write_json(prep.out / "config.json", record)

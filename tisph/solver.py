@@ -15,10 +15,10 @@ from .boundary import ShearBox
 from .fluid import FluidTerms
 from .interface import InterfaceTerms
 from .kernel import Kernel
+from .model import FLUID, WALL, Setup
 from .neighbors import NeighbourGrid
 from .numerics import GAMMA, Numerics
 from .params import InputError
-from .setup import FLUID, WALL, Setup
 from .surfactant import SurfactantTerms
 
 ARCHS = ("cpu", "cuda", "vulkan", "metal")

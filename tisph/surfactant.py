@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from .setup import FLUID
+from .model import FLUID
 
 ISOTHERMS = ("linear", "langmuir")
 AREA_FLOOR = 1e-6  # A_i below AREA_FLOOR * dx^(d-1) counts as no area when computing Gamma

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import csv
 import fcntl
-import io as _io
+import io
 import json
 import os
 import shutil
@@ -29,7 +29,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
-from . import io
+from . import rundir
 from .checkpoint import NAME as CHECKPOINT
 from .params import InputError
 from .sweep_spec import Case, Sweep, load
@@ -119,11 +119,11 @@ def run_case(case: Case, folder: str, threads: int, checkpoint_seconds: float) -
                                      threads, pass_fds=(lock,))
             if proc is None or proc.returncode == 2:  # no checkpoint, or one that cannot be resumed
                 clear(folder)
-                io.write_json(folder / "case.json", record)
+                rundir.write_json(folder / "case.json", record)
                 proc = tisph_process([*case.arguments, "--out", str(folder), "--no-render", *options], threads,
                                      pass_fds=(lock,))
             record.update(exit_code=proc.returncode, error=last_line(proc) if proc.returncode else None)
-            io.write_json(folder / "case.json", record)
+            rundir.write_json(folder / "case.json", record)
         return case_row(case, folder)
     finally:
         os.close(lock)
@@ -190,13 +190,13 @@ def fmt(value) -> str:
 def write_table(sweep: Sweep, rows: list, out: Path) -> str:
     """OUT/sweep.csv and OUT/sweep.json (atomic), and the table as text."""
     header = [*sweep.axis_names, "status", "exit_code", *COLUMNS, "dir", "message"]
-    buf = _io.StringIO()
+    buf = io.StringIO()
     writer = csv.writer(buf)
     writer.writerow(header)
     writer.writerows([["" if r[k] is None else r[k] for k in header] for r in rows])
-    io.atomic_write(out / "sweep.csv", buf.getvalue())
-    io.write_json(out / "sweep.json", {**provenance("python -m tisph"), "spec": str(sweep.path), "what": sweep.label,
-                                       "axes": list(sweep.axis_names), "rows": rows})
+    rundir.atomic_write(out / "sweep.csv", buf.getvalue())
+    rundir.write_json(out / "sweep.json", {**provenance("python -m tisph"), "spec": str(sweep.path),
+                                           "what": sweep.label, "axes": list(sweep.axis_names), "rows": rows})
     shown = header[:-2]
     cells = [shown] + [[fmt(r[k]) for k in shown] for r in rows]
     widths = [max(len(row[i]) for row in cells) for i in range(len(shown))]
@@ -274,7 +274,7 @@ def sweep(spec, out=None, workers=None, threads_per_case=1, scheduler=None, chec
     """Check the spec and the folders, run the cases (unless map_only), write the table and the map."""
     check_options(workers, threads_per_case, scheduler, checkpoint_seconds)
     out = Path(out or f"runs/sweep-{Path(spec).stem}")
-    io.check_writable(out)
+    rundir.check_writable(out)
     plan = load(spec, out)
     check_folders(plan, out)
     if map_only:

@@ -18,8 +18,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .io import atomic_write
 from .params import InputError
+from .rundir import atomic_write
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from . import io
+from . import rundir
 
 RENAMED = {"v": "velocity", "p": "pressure", "rho": "density", "acc": "acceleration", "vol": "volume"}
 
@@ -53,7 +53,7 @@ def write_pvd(path, entries):
              '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">', "  <Collection>"]
     lines += [f'    <DataSet timestep="{t:.9g}" group="" part="0" file={quoteattr(str(f))}/>' for t, f in entries]
     lines += ["  </Collection>", "</VTKFile>", ""]
-    io.atomic_write(Path(path), "\n".join(lines))
+    rundir.atomic_write(Path(path), "\n".join(lines))
 
 
 def read_pvd(path) -> list[tuple[float, Path]]:

@@ -6,8 +6,8 @@ import math
 import numpy as np
 
 from ..kernel import KERNELS, SUPPORT_FACTOR
+from ..model import FLUID, WALL, Setup, lattice, wall_layers
 from ..params import InputError, Param, ParamSet
-from ..setup import FLUID, WALL, Setup, lattice, wall_layers
 
 NUMERICAL = (
     Param("h_factor", 1.0, "-", "smoothing length h / particle spacing dx", 1.0, 2.0),

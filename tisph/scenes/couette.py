@@ -8,8 +8,8 @@ Units: the reference length is R = 1 as in the drop scenes, shear rate G = 2U/Lz
 """
 import numpy as np
 
+from ..model import Phase, Setup
 from ..params import Param
-from ..setup import Phase, Setup
 from .base import (
     Y_BOUNDARY,
     Scene,

@@ -14,8 +14,8 @@ import math
 import numpy as np
 
 from .. import diagnostics, regime
+from ..model import FLUID, Phase, Setup
 from ..params import InputError, Param
-from ..setup import FLUID, Phase, Setup
 from .base import Scene, check_resolution, fill_box, lattice_count, support_in_dx, with_numerics
 
 

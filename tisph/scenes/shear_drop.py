@@ -8,8 +8,8 @@ half_y (3D): only y >= 0 is simulated, with symmetry planes at y = 0 and y = Ly/
 import numpy as np
 
 from .. import regime
+from ..model import FLUID, Phase, Setup
 from ..params import InputError, Param
-from ..setup import FLUID, Phase, Setup
 from .base import (
     Y_BOUNDARY,
     Scene,

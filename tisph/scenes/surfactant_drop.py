@@ -7,8 +7,8 @@ no Marangoni flow disturbs the pure diffusion. Time unit: D_s = 1/Pe_s with G = 
 import numpy as np
 
 from .. import diagnostics
+from ..model import FLUID
 from ..params import Param
-from ..setup import FLUID
 from ..surfactant import SurfactantModel
 from .base import with_numerics
 from .drops import DropAtRest, rest_params
