@@ -27,6 +27,7 @@ import numpy as np  # noqa: E402
 
 import _common  # noqa: E402
 from tisph import Simulation  # noqa: E402
+from tisph.model import FLUID  # noqa: E402
 from tisph.params import InputError  # noqa: E402
 from tisph.progress import advance, time_bar  # noqa: E402
 from tisph.scenes.couette import startup_profile  # noqa: E402
@@ -60,7 +61,7 @@ class Stepper:
 
 
 def couette_profile(snap):
-    fluid = snap["kind"] == 0
+    fluid = snap["kind"] == FLUID
     z, u = snap["x"][fluid, -1], snap["v"][fluid, 0]
     order = np.argsort(z)
     layers, index = np.unique(np.round(z[order], 9), return_inverse=True)
@@ -136,7 +137,7 @@ def laplace(args, overrides, out) -> dict:
     stepper.close()
     measured = sim.diagnostics()
     exact = sim.prep.setup.alpha / 1.0  # alpha / R in 2D (R = 1)
-    fluid = snap["kind"] == 0
+    fluid = snap["kind"] == FLUID
     r = np.linalg.norm(snap["x"][fluid], axis=1)
     p = snap["p"][fluid]
     band = sim.solver.numerics.support

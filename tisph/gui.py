@@ -8,7 +8,7 @@ import os
 import numpy as np
 import taichi as ti
 
-from .model import WALL
+from .model import DROP, WALL
 from .params import InputError
 
 PHASE_RGB = (0x9EBFE0, 0xD9543A)
@@ -73,7 +73,7 @@ class LiveWindow:
         colour = np.array(PHASE_RGB)[np.clip(snap["phase"], 0, 1)]
         colour[snap["kind"] == WALL] = WALL_RGB
         if "has_normal" in snap:
-            colour[(snap["has_normal"] == 1) & (snap["phase"] == 1)] = RIM_RGB
+            colour[(snap["has_normal"] == 1) & (snap["phase"] == DROP)] = RIM_RGB
         self.gui.circles(pos, radius=max(1.0, 0.5 * self.gui.res[0] * self.dx / self.span),
                          color=colour.astype(np.uint32))
         state = "paused (SPACE)" if self.paused else "running"

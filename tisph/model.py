@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 FLUID, WALL = 0, 1  # particle kinds
+BULK, DROP = 0, 1  # the phases of the drop scenes (the suspending liquid, the drop)
 AXIS_MODES = ("periodic", "mirror", "wall")
 
 

@@ -18,6 +18,8 @@ import numpy as np  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from .model import FLUID, WALL  # noqa: E402
+
 PHASE_COLOURS = np.array([[0.62, 0.75, 0.88], [0.85, 0.33, 0.2]])
 WALL_COLOUR = np.array([0.35, 0.35, 0.35])
 GAMMA_CMAP = "viridis"
@@ -35,14 +37,14 @@ SURFACTANT_PARAMS = ("gamma0", "Pe_s", "beta")  # not shown for a clean interfac
 
 def particle_colours(snap: dict) -> np.ndarray:
     colours = PHASE_COLOURS[np.clip(snap["phase"], 0, len(PHASE_COLOURS) - 1)]
-    colours[snap["kind"] == 1] = WALL_COLOUR
+    colours[snap["kind"] == WALL] = WALL_COLOUR
     return colours
 
 
 def interface_mask(snap: dict) -> np.ndarray:
     """Fluid particles on the interface: the solver's 'interface' or 'has_normal' flag, else a non-zero normal
     ('normal_mag'), else a positive 'gamma'; none when the snapshot has none of these."""
-    fluid = snap["kind"] == 0
+    fluid = snap["kind"] == FLUID
     flag = next((k for k in ("interface", "has_normal") if k in snap), None)
     if flag:
         mask = np.asarray(snap[flag]).astype(bool)
@@ -86,7 +88,7 @@ def gamma_limits(snap: dict) -> tuple[float, float]:
 
 def arrow_sample(snap: dict, keep, cell: float):
     """Positions and x-z velocities of about one fluid particle per cell x cell square."""
-    fluid = np.flatnonzero(keep & (snap["kind"] == 0))
+    fluid = np.flatnonzero(keep & (snap["kind"] == FLUID))
     x, v = snap["x"][fluid][:, [0, -1]], snap["v"][fluid][:, [0, -1]]
     _, first = np.unique(np.floor(x / cell).astype(np.int64), axis=0, return_index=True)
     return x[first], v[first]

@@ -28,6 +28,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from . import render  # noqa: E402  (sets the Agg backend)
+from .model import DROP, FLUID  # noqa: E402
 
 FRAME_PX = (1280, 720)  # width, height: multiples of 16, as video encoders want
 SURFACE_PX = (720, 672)  # left panel, below the title line
@@ -53,7 +54,7 @@ def is_half_y(snap: dict, half_y=None) -> bool:
     """Whether the snapshot is a half box y >= 0 to mirror: half_y when given, else no fluid particle at y < 0."""
     if half_y is not None:
         return bool(half_y)
-    fluid = snap["kind"] == 0
+    fluid = snap["kind"] == FLUID
     return bool(fluid.any() and snap["x"][fluid, 1].min() >= 0.0)
 
 
@@ -76,7 +77,7 @@ def full_snapshot(snap: dict, half_y=None) -> dict:
 
 
 def drop_mask(snap: dict) -> np.ndarray:
-    return (snap["phase"] == 1) & (snap["kind"] == 0)
+    return (snap["phase"] == DROP) & (snap["kind"] == FLUID)
 
 
 def wendland(q: np.ndarray) -> np.ndarray:
@@ -218,7 +219,7 @@ def surface_image(surface, gamma_range, centre, extent, pl=None) -> np.ndarray:
         if gamma_range is not None and "gamma" in surface.point_data:
             pl.add_mesh(surface, scalars="gamma", cmap=render.GAMMA_CMAP, clim=gamma_range, **style)
         else:
-            pl.add_mesh(surface, color=render.PHASE_COLOURS[1], **style)
+            pl.add_mesh(surface, color=render.PHASE_COLOURS[DROP], **style)
     _camera(pl, centre, extent, VIEW_FILL)
     return _shot(pl, own)
 
@@ -233,7 +234,7 @@ def particle_image(snap: dict, dx: float, gamma_range, centre, extent, pl=None) 
     ppu = _camera(pl, centre, extent, PARTICLE_FILL)
     x = snap["x"]
     iface = render.interface_mask(snap)
-    keep = (snap["kind"] == 0) & (drop_mask(snap) | iface) & (x[:, 1] >= centre[1])
+    keep = (snap["kind"] == FLUID) & (drop_mask(snap) | iface) & (x[:, 1] >= centre[1])
     point_size = max(2.0, POINT_SCALE * dx * ppu)
     gamma_on = gamma_range is not None and "gamma" in snap
     flat = keep & ~iface if gamma_on else keep

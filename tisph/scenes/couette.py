@@ -8,7 +8,7 @@ Units: the reference length is R = 1 as in the drop scenes, shear rate G = 2U/Lz
 """
 import numpy as np
 
-from ..model import Phase, Setup
+from ..model import FLUID, Phase, Setup
 from ..params import Param
 from .base import (
     Y_BOUNDARY,
@@ -81,7 +81,7 @@ class Couette(Scene):
     @staticmethod
     def profile_error(snap, exact_fn):
         """Relative L2 error of u_x(z) of the fluid particles against exact_fn(z)."""
-        fluid = snap["kind"] == 0
+        fluid = snap["kind"] == FLUID
         z, u = snap["x"][fluid, -1], snap["v"][fluid, 0]
         ref = exact_fn(z)
         return float(np.sqrt(np.mean((u - ref) ** 2) / np.mean(ref**2)))

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from .. import diagnostics, regime
-from ..model import FLUID, Phase, Setup
+from ..model import DROP, FLUID, Phase, Setup
 from ..params import InputError, Param
 from .base import Scene, check_resolution, fill_box, lattice_count, support_in_dx, with_numerics
 
@@ -94,7 +94,7 @@ def drop_columns(sim, snap: dict, previous: dict | None = None) -> dict:
     """Deformation (second moments, boundary cross-check), volume, fragments and droplet splits of phase 1
     (tisph/regime.py; ``previous``: the snapshot of the previous row, None at the first); with surfactant
     also `surfactant_shed`, the share of m_s that left with the smaller fragments (tip streaming)."""
-    drop = (snap["kind"] == FLUID) & (snap["phase"] == 1)
+    drop = (snap["kind"] == FLUID) & (snap["phase"] == DROP)
     period, dx = sim.grid.length[0], sim.setup.dx
     x, vol = snap["x"][drop], snap["vol"][drop]
     shape = diagnostics.deformation(x, vol, period_x=period)
