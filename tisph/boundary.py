@@ -11,7 +11,7 @@
 import taichi as ti
 
 from .model import WALL
-from .numerics import GAMMA
+from .numerics import EOS_EXPONENT
 
 
 @ti.data_oriented
@@ -63,7 +63,7 @@ class ShearBox:
                     p_w, v_f = sum_p / sum_w, sum_v / sum_w
                 ratio = ti.max((p_w - s.live[None].b) / s.live[None].p0, 1e-6)
                 s.p[w] = p_w
-                s.rho[w] = s.rho0[s.phase[w]] * ratio ** (1.0 / GAMMA)
+                s.rho[w] = s.rho0[s.phase[w]] * ratio ** (1.0 / EOS_EXPONENT)
                 s.vol[w] = s.mass[s.phase[w]] / s.rho[w]
                 s.v_visc[w] = 2.0 * u_wall - v_f
             else:

@@ -9,7 +9,7 @@ Wall (dummy) particles enter with the pressure, density and velocity of boundary
 import taichi as ti
 
 from .model import FLUID
-from .numerics import GAMMA
+from .numerics import EOS_EXPONENT
 
 
 @ti.data_oriented
@@ -20,7 +20,7 @@ class FluidTerms:
     @ti.func
     def eos(self, rho, phase):  # (P3)
         s = self.s
-        return s.live[None].p0 * (rho / s.rho0[phase]) ** GAMMA + s.live[None].b
+        return s.live[None].p0 * (rho / s.rho0[phase]) ** EOS_EXPONENT + s.live[None].b
 
     @ti.func
     def pair_viscosity(self, i, j):

@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, replace
 from .kernel import SUPPORT_FACTOR
 from .model import Setup
 
-GAMMA = 7.0  # EOS exponent (P3)
+EOS_EXPONENT = 7.0  # EOS exponent (P3)
 
 
 @dataclass(frozen=True)
@@ -83,8 +83,8 @@ def derive(setup: Setup, dt_factor: float = 1.0, density_variation: float = 0.01
     rho_max = max(p.rho0 for p in setup.phases)
     nu_max = max(p.eta / p.rho0 for p in setup.phases)
     c2 = max(U**2 / delta, nu_max * U / (L * delta), setup.capillary_pressure / (rho_min * delta), 1e-12)
-    p0 = rho_max * c2 / GAMMA  # the densest phase then has sound speed sqrt(c2); lighter ones are faster
-    sound = tuple(math.sqrt(GAMMA * p0 / p.rho0) for p in setup.phases)
+    p0 = rho_max * c2 / EOS_EXPONENT  # the densest phase then has sound speed sqrt(c2); lighter ones are faster
+    sound = tuple(math.sqrt(EOS_EXPONENT * p0 / p.rho0) for p in setup.phases)
     rest = max(p0, 2.0 * (rho_max * U**2 + setup.capillary_pressure))
     num = Numerics(
         h=h, dx=setup.dx, support=SUPPORT_FACTOR[setup.kernel] * h, sound_speed=sound, p0=p0, b=rest - p0,

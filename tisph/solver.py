@@ -17,7 +17,7 @@ from .interface import InterfaceTerms
 from .kernel import Kernel
 from .model import FLUID, WALL, Setup
 from .neighbors import NeighbourGrid
-from .numerics import GAMMA, Numerics
+from .numerics import EOS_EXPONENT, Numerics
 from .params import InputError
 from .surfactant import SurfactantTerms
 
@@ -116,7 +116,7 @@ class Solver:
         """m_k = rho_k dx^d with rho_k from the inverted EOS (P3) at the phase's initial pressure, so a drop
         starts with its Laplace jump instead of building it through acoustic waves."""
         num, dv = self.numerics, self.setup.dx**self.dim
-        return np.array([p.rho0 * ((num.rest_pressure + p.pressure - num.b) / num.p0) ** (1 / GAMMA) * dv
+        return np.array([p.rho0 * ((num.rest_pressure + p.pressure - num.b) / num.p0) ** (1 / EOS_EXPONENT) * dv
                          for p in self.setup.phases])
 
     def retune(self, setup: Setup, numerics: Numerics):
