@@ -73,9 +73,9 @@ class FluidTerms:
                     j, img, r = nb.pair(i, k)
                     dist = r.norm()
                     dw = s.kernel.dw_dr(dist)
-                    area = vi2 + s.vol[j] ** 2
+                    vol_sq = vi2 + s.vol[j] ** 2  # V_i^2 + V_j^2 of (P8), (P9)
                     p_ij = (s.rho[j] * p_i + rho_i * s.p[j]) / (rho_i + s.rho[j])
-                    acc -= area * p_ij * dw / dist * r  # (P8)
+                    acc -= vol_sq * p_ij * dw / dist * r  # (P8)
                     v_j = nb.reflect(self.viscous_velocity(j), img)
-                    acc += area * self.pair_viscosity(i, j) * dw / dist * (v_i - v_j)  # (P9)
+                    acc += vol_sq * self.pair_viscosity(i, j) * dw / dist * (v_i - v_j)  # (P9)
                 s.acc[i] = acc / s.mass[s.phase[i]]

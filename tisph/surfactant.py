@@ -16,7 +16,7 @@
   tau_i = min((d - 1)/M_i, TAU_MAX), which keeps the pair term antisymmetric (conservation is untouched).
 - Positivity: the pair form has no maximum principle, and at the tips (steep Gamma gradients, Pe_s = 100)
   it can drain a particle below zero. Flux limiting (Zalesak 1979, flux-corrected transport): a particle whose
-  outflow over dt exceeds its m_s pays only the fraction phi_i = m_s,i / (dt outflow_i) of each outgoing pair
+  outflow over dt exceeds its m_s pays only the fraction psi_i = m_s,i / (dt outflow_i) of each outgoing pair
   flux; the receiving side gets the same scaled flux, so the limiter conserves sum m_s exactly.
 - Insolubility when particles enter or leave the band: a particle that gains a normal starts with m_s = 0 and
   fills by diffusion; a particle that loses its normal hands all its m_s to its interface neighbours j in
@@ -171,11 +171,11 @@ class SurfactantTerms:
                 j, img, r = nb.pair(i, k)
                 if it.has_normal[j]:
                     dist = r.norm()
-                    w = s.kernel.dw_dr(dist) / dist
-                    b += s.vol[j] * w * r.outer_product(r)
-                    acc += s.vol[j] * (self.gamma[j] - self.gamma[i]) * w * r
+                    f = s.kernel.dw_dr(dist) / dist  # (dW/dr) / r: grad W = f r
+                    b += s.vol[j] * f * r.outer_product(r)
+                    acc += s.vol[j] * (self.gamma[j] - self.gamma[i]) * f * r
                     r_t = r - r.dot(n_i) * n_i
-                    moment -= s.vol[j] * r_t.dot(r_t) * w
+                    moment -= s.vol[j] * r_t.dot(r_t) * f
             g = ti.Vector.zero(s.real, s.dim)
             if ti.abs(b.determinant()) > 1e-12 * ti.abs(b.trace()) ** s.dim:
                 g = -(b.inverse() @ acc)
@@ -220,16 +220,16 @@ class SurfactantTerms:
 
     @ti.kernel
     def _limiters(self, dt: float) -> ti.i32:
-        """phi_i = min(1, m_s,i / (dt outflow_i)): the share of its outflow a particle can pay this step."""
+        """psi_i = min(1, m_s,i / (dt outflow_i)): the share of its outflow a particle can pay this step."""
         it = self.s.interface
         limited = 0
         for m in range(it.n_members[None]):
             i = it.members[m]
-            phi = 1.0
+            share = 1.0
             if dt * self.outflow[i] > self.mass[i]:
-                phi = ti.max(self.mass[i], 0.0) / (dt * self.outflow[i])
+                share = ti.max(self.mass[i], 0.0) / (dt * self.outflow[i])
                 limited += 1
-            self.limiter[i] = phi
+            self.limiter[i] = share
         return limited
 
     @ti.kernel
