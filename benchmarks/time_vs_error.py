@@ -10,15 +10,26 @@ with other numerics, one process per run, one thread each, --jobs at a time:
                C2 and C4 at 1.5), dt_factor 1.5, and f32 (the default's runs are shared with
                the convergence series and the validation table: a finished run of the same case in --work
                is reused, not run again).
+  pysph        PySPH's own example of the same case (the equilibrium rod: La = 100, a 4R periodic box, equal
+               densities and viscosities) with each of its five surface-tension schemes at R/dx 10 (and the
+               Adami scheme, tisph's, also at 15), run by benchmarks/pysph_rod.py in PySPH's environment
+               (--pysph-python, default $PYSPH_PYTHON or /work/pysph-venv/bin/python), one after another
+               after a one-step warm-up that compiles; error over the same window t in [5, 10] capillary
+               times, measured the same way (a finished result in --work is reused); then tisph's default at
+               the same resolutions again (`-with-pysph`, right after them), so that its wall time is taken
+               under a load like the one the PySPH runs had.
 Writes benchmarks/results/convergence.json/.png (error against R/dx, orders in the legend) and
-time_vs_error.json/.png (error against wall time, the Pareto front of the static drop marked), each
-with the commit. The wall times are of single-threaded runs sharing two cores (compile included).
+time_vs_error.json/.png (error against wall time, the Pareto front of the static drop marked: the numerics
+and pysph points), each with the commit. The wall times are of single-threaded runs sharing two cores
+(compile included for tisph, whose offline cache makes it ~1 s; PySPH's is excluded by the warm-up).
 
-    python benchmarks/time_vs_error.py [--parts convergence,numerics] [--quick] [--jobs 2] [--work DIR]
+    python benchmarks/time_vs_error.py [--parts convergence,numerics,pysph] [--quick] [--jobs 2] [--work DIR]
 """
 import argparse
 import dataclasses
 import json
+import os
+import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -42,6 +53,8 @@ NUMERICS = {  # label: (--set overrides, extra options, resolutions)
     "quintic f32": ({}, ("--precision", "f32"), (10,)),
 }
 NUMERICS_RES = (10, 20)  # of the default
+PYSPH = {"morris": (10,), "tvf": (10,), "adami_stress": (10,), "adami": (10, 15), "shadloo": (10,)}
+PYSPH_WINDOW = (5.0, 10.0)  # capillary times, as the static-drop-2d row
 
 
 def full_rows():
@@ -73,6 +86,41 @@ def jobs(parts, quick):
         for res in (NUMERICS_RES[:1] if quick else NUMERICS_RES):  # last: usually run by then in --work
             out.append(("numerics", DEFAULT, at("static-drop-2d", res)))
     return out
+
+
+BLOCKS = 8  # the window mean's standard error from BLOCKS block means (the series is correlated in time)
+
+
+def window_stats(dp, exact) -> dict:
+    """Fluctuation (std / exact) of a Laplace-jump series over the window, and the standard error of its mean
+    relative to exact, from BLOCKS consecutive block means (a mean error below about twice this is noise)."""
+    dp = np.asarray(dp, float)
+    blocks = np.array([b.mean() for b in np.array_split(dp, BLOCKS)])
+    return {"fluctuation": float(dp.std() / exact), "error_se": float(blocks.std(ddof=1) / np.sqrt(BLOCKS) / exact)}
+
+
+def pysph_row(python, scheme, res, work: Path) -> dict:
+    """One PySPH point: the example run by benchmarks/pysph_rod.py (reused when its result exists)."""
+    out = work / f"pysph-rod-{scheme}-res{res:g}"
+    result = out / "result.json"
+    script = str(ROOT / "benchmarks" / "pysph_rod.py")
+    args = ["--scheme", scheme, "--nx", str(int(4 * res)), "--tf", str(PYSPH_WINDOW[1] * 0.125)]
+    command = " ".join([python, "benchmarks/pysph_rod.py", *args, "--out", str(out)])
+    if not (result.exists() and json.loads(result.read_text()).get("command") == command):
+        env = dict(os.environ, OMP_NUM_THREADS="1")
+        for extra in (["--max-steps", "1", "--out", str(work / f"pysph-rod-{scheme}-warmup")], ["--out", str(out)]):
+            proc = subprocess.run([python, script, *args, *extra], env=env, capture_output=True, text=True)
+            if proc.returncode != 0:
+                return {"case": out.name, "status": f"failed ({proc.returncode}): {proc.stderr.strip()[-300:]}"}
+        result.write_text(json.dumps(json.loads(result.read_text()) | {"command": command}) + "\n")
+    r = json.loads(result.read_text())
+    t, dp = np.array(r["t"]), np.array(r["laplace_dp"])
+    late = (t >= PYSPH_WINDOW[0] - 1e-9) & (t <= PYSPH_WINDOW[1] + 1e-9)
+    exact = r["laplace_dp_exact"]
+    return {"case": out.name, "status": "ok", "res": res, "measured": float(dp[late].mean()), "exact": exact,
+            "error": float(abs(dp[late].mean() - exact) / exact), **window_stats(dp[late], exact),
+            "error_example_measure": float(abs(np.mean(np.array(r["laplace_dp_example"])[late]) - exact) / exact),
+            "wall_s": r["wall_s"], "steps": r["steps"], "pysph_version": r["pysph_version"], "command": command}
 
 
 def observed_order(points):
@@ -110,18 +158,24 @@ def plot_front(groups, front, path):
     """Error against wall time per variant, and the front (sorted by wall time)."""
     fig, ax = figure(figsize=(8, 5.5), dpi=110)
     for label, pts in groups.items():
-        ax.loglog([p["wall_s"] for p in pts], [p["error"] for p in pts], "o-", ms=4, label=label)
+        line, = ax.loglog([p["wall_s"] for p in pts], [p["error"] for p in pts], "o-", ms=4, label=label)
+        se = np.array([p.get("error_se", 0.0) for p in pts])
+        err = np.array([p["error"] for p in pts])
+        ax.errorbar([p["wall_s"] for p in pts], err, yerr=[np.minimum(se, 0.9 * err), se], fmt="none",
+                    ecolor=line.get_color(), elinewidth=0.8, capsize=2)  # the window mean's standard error
         for p in pts:
             ax.annotate(f"{p['res']:g}", (p["wall_s"], p["error"]), textcoords="offset points", xytext=(3, 3),
                         fontsize=6)
     ax.loglog([p["wall_s"] for p in front], [p["error"] for p in front], "k-", lw=2, alpha=0.35, label="front")
-    finish(fig, ax, path, "wall time per run [s] (one thread, compile included)", "Laplace jump |relative error|",
-           "2D static drop: error against run time (labels: R/dx)")
+    finish(fig, ax, path, "wall time per run [s] (one thread; tisph compile included, PySPH's excluded)",
+           "Laplace jump |relative error|, t in [5, 10] (bars: standard error of the mean)",
+           "2D static drop / PySPH's rod: error against run time (labels: R/dx)")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--parts", default="convergence,numerics")
+    ap.add_argument("--parts", default="convergence,numerics,pysph")
+    ap.add_argument("--pysph-python", default=os.environ.get("PYSPH_PYTHON", "/work/pysph-venv/bin/python"))
     ap.add_argument("--quick", action="store_true", help="two resolutions of two series, one of each variant")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--work", default=str(ROOT / "runs" / "validate-full" / "runs"),
@@ -145,6 +199,29 @@ def main():
         if "error" in row:
             row["signed_error"] = (row["measured"] - row["exact"]) / row["exact"] if row["exact"] else row["error"]
         print(json.dumps({k: row.get(k) for k in ("case", "status", "error", "wall_s")}), flush=True)
+    if "pysph" in parts:
+        for scheme, resolutions in PYSPH.items():
+            for res in resolutions[:1] if args.quick else resolutions:
+                row = pysph_row(args.pysph_python, scheme, res, work) | {"part": "pysph", "label": f"PySPH {scheme}"}
+                row["signed_error"] = (row["measured"] - row["exact"]) / row["exact"] if "error" in row else None
+                print(json.dumps({k: row.get(k) for k in ("case", "status", "error", "wall_s")}), flush=True)
+                rows.append(row)
+        for res in sorted({r for rs in PYSPH.values() for r in (rs[:1] if args.quick else rs)}):
+            case = dataclasses.replace(full_rows()["static-drop-2d"], name=f"static-drop-2d-res{res:g}-with-pysph",
+                                       res=res)
+            row = run_case(case, work, 1, reuse=True) | {"part": "pysph", "label": f"{DEFAULT}, beside PySPH"}
+            if "error" in row:
+                row["signed_error"] = (row["measured"] - row["exact"]) / row["exact"]
+            print(json.dumps({k: row.get(k) for k in ("case", "status", "error", "wall_s")}), flush=True)
+            rows.append(row)
+    for r in rows:  # tisph's static drop: the same statistics over its window (the second half, t in [5, 10])
+        csv_path = work / r["case"] / "diagnostics.csv"
+        if "error" in r and "fluctuation" not in r and r.get("scene") == "static_drop" and csv_path.exists():
+            from tisph.render import read_diagnostics
+
+            col = read_diagnostics(csv_path)
+            late = col["t"] >= col["t"][-1] / 2  # the scene's own window (StaticDrop.metrics)
+            r.update(window_stats(col["laplace_dp"][late], r["exact"]))
     done = [r for r in rows if "error" in r]
 
     def by_label(part):
@@ -158,8 +235,8 @@ def main():
         orders = {name: observed_order(pts) for name, pts in groups.items()}
         (out / "convergence.json").write_text(json.dumps({**record, "orders": orders, "rows": groups}, indent=1) + "\n")
         plot_convergence(groups, {k: v for k, v in orders.items() if v}, out / "convergence.png")
-    if "numerics" in parts:
-        groups = by_label("numerics")
+    if "numerics" in parts or "pysph" in parts:
+        groups = by_label("numerics") | by_label("pysph")
         front = sorted(pareto([p for pts in groups.values() for p in pts]), key=lambda p: p["wall_s"])
         (out / "time_vs_error.json").write_text(json.dumps(
             {**record, "front": [p["case"] for p in front], "rows": groups}, indent=1) + "\n")
