@@ -157,8 +157,13 @@ def plot_convergence(groups, orders, path):
 def plot_front(groups, front, path):
     """Error against wall time per variant, and the front (sorted by wall time)."""
     fig, ax = figure(figsize=(8, 5.5), dpi=110)
-    for label, pts in groups.items():
-        line, = ax.loglog([p["wall_s"] for p in pts], [p["error"] for p in pts], "o-", ms=4, label=label)
+    from matplotlib import colormaps
+
+    palette = colormaps["tab20"]
+    for k, (label, pts) in enumerate(groups.items()):
+        style = "s--" if label.startswith("PySPH") else "o-"  # PySPH's schemes: squares, dashed
+        line, = ax.loglog([p["wall_s"] for p in pts], [p["error"] for p in pts], style, ms=4, label=label,
+                          color=palette(k % 20))
         se = np.array([p.get("error_se", 0.0) for p in pts])
         err = np.array([p["error"] for p in pts])
         ax.errorbar([p["wall_s"] for p in pts], err, yerr=[np.minimum(se, 0.9 * err), se], fmt="none",
