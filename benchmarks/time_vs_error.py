@@ -6,8 +6,8 @@ with other numerics, one process per run, one thread each, --jobs at a time:
                surface diffusion on the circle (10, 15, 20, 30) and the sphere (6, 10); the observed order p is
                the least-squares slope of log(error) on log(dx) (errors are |relative errors| against the exact
                values; a series whose error changes sign is marked, its order then means little);
-  numerics     the 2D static drop at R/dx 10 (and 20) with each kernel and h/dx (quintic 1.0 and 1.5, Wendland
-               C2 and C4 at 1.5), dt_factor 1.5, and f32 (the default's runs are shared with
+  numerics     the 2D static drop at R/dx 10 and 20 with each kernel and h/dx (quintic 1.0 and 1.5, Wendland
+               C2 at 1.2 and 1.5, C4 at 1.5 and 2.0), dt_factor 0.5 and 1.5, and f32 (the default's runs are shared with
                the convergence series and the validation table: a finished run of the same case in --work
                is reused, not run again).
   pysph        PySPH's own example of the same case (the equilibrium rod: La = 100, a 4R periodic box, equal
@@ -46,11 +46,14 @@ SERIES = {"static-drop-2d": (10, 15, 20, 30), "static-drop-3d": (6, 10),
 QUICK_SERIES = {"static-drop-2d": (10, 15), "surface-diffusion-2d-k2": (10, 15)}
 DEFAULT = "quintic h=1.0 (default)"  # its points are the static-drop-2d convergence series' (not run twice)
 NUMERICS = {  # label: (--set overrides, extra options, resolutions)
-    "quintic h=1.5": ({"h_factor": 1.5}, (), (10,)),
+    "quintic h=1.5": ({"h_factor": 1.5}, (), (10, 20)),
+    "Wendland C2 h=1.2": ({"kernel": "wendland_c2", "h_factor": 1.2}, (), (10, 20)),
     "Wendland C2 h=1.5": ({"kernel": "wendland_c2", "h_factor": 1.5}, (), (10, 20)),
     "Wendland C4 h=1.5": ({"kernel": "wendland_c4", "h_factor": 1.5}, (), (10, 20)),
-    "quintic dt_factor=1.5": ({"dt_factor": 1.5}, (), (10,)),
-    "quintic f32": ({}, ("--precision", "f32"), (10,)),
+    "Wendland C4 h=2.0": ({"kernel": "wendland_c4", "h_factor": 2.0}, (), (10,)),
+    "quintic dt_factor=0.5": ({"dt_factor": 0.5}, (), (10, 20)),
+    "quintic dt_factor=1.5": ({"dt_factor": 1.5}, (), (10, 20)),
+    "quintic f32": ({}, ("--precision", "f32"), (10, 20)),
 }
 NUMERICS_RES = (10, 20)  # of the default
 PYSPH = {"morris": (10,), "tvf": (10,), "adami_stress": (10,), "adami": (10, 15), "shadloo": (10,)}
