@@ -1,13 +1,11 @@
 """Bad input on the command line: exit code 2, one line on stderr naming the parameter, nothing written."""
 import json
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from launch import tisph
 from tisph.params import InputError, parse_res
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,10 +34,7 @@ CASES = {  # name: (arguments after `python -m tisph run`, text the error line m
 
 
 def tisph_run(args, cwd, timeout=120):
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
-               TI_SKIP_VERSION_CHECK="ON")
-    return subprocess.run([sys.executable, "-m", "tisph", "run", *args, "--no-render", "--quiet"],
-                          cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    return tisph("run", *args, "--no-render", "--quiet", cwd=cwd, timeout=timeout)
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from launch import run_in_process
 from tisph import regime
 from tisph.diagnostics import fragments
 
@@ -149,19 +150,13 @@ BREAKUP = ["shear_drop", "--res", "5", "--set", "Ca=2", "--set", "Lx=12", "--t-e
            "--quiet"]  # a clean drop far above critical: it pinches into daughters at t ~ 9
 
 
-def run_cli(*args):
-    from tisph import cli
-
-    return cli.main(["run", *map(str, args)])
-
-
 def read_rows(out):
     with open(out / "diagnostics.csv") as f:
         return [{k: (v if k == "regime" else float(v)) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
 def test_real_runs_breakup_and_steady_and_resume_reproduces_the_columns(tmp_path):
-    assert run_cli(*BREAKUP, "--out", tmp_path / "whole") == 0
+    assert run_in_process(*BREAKUP, "--out", tmp_path / "whole") == 0
     summary = json.loads((tmp_path / "whole" / "summary.json").read_text())
     rows = read_rows(tmp_path / "whole")
     assert summary["regime"] == "breakup" == rows[-1]["regime"] == regime.classify(rows)
@@ -170,11 +165,12 @@ def test_real_runs_breakup_and_steady_and_resume_reproduces_the_columns(tmp_path
     assert rows[0]["regime"] == "steady" and {r["regime"] for r in rows} == {"steady", "breakup"}
     # stopped between rows after the first split and resumed: the split columns come out byte for byte
     first = next(r for r in rows if r["split_comparable"] + r["split_small"] > 0)
-    assert run_cli(*BREAKUP, "--out", tmp_path / "split", "--max-steps", int(first["step"]) + 3,
+    assert run_in_process(*BREAKUP, "--out", tmp_path / "split", "--max-steps", int(first["step"]) + 3,
                    "--checkpoint-every", 100000) == 0  # a checkpoint at the stop only
-    assert run_cli("--resume", tmp_path / "split", "--quiet") == 0
+    assert run_in_process("--resume", tmp_path / "split", "--quiet") == 0
     whole, split = (tmp_path / name / "diagnostics.csv" for name in ("whole", "split"))
     assert whole.read_bytes() == split.read_bytes()
     # below critical: steady
-    assert run_cli("shear_drop", "--res", "5", "--t-end", "3", "--no-render", "--quiet", "--out", tmp_path / "s") == 0
+    steady = ["shear_drop", "--res", "5", "--t-end", "3", "--no-render", "--quiet", "--out", tmp_path / "s"]
+    assert run_in_process(*steady) == 0
     assert json.loads((tmp_path / "s" / "summary.json").read_text())["regime"] == "steady"

@@ -4,7 +4,6 @@ import csv
 import json
 import os
 import signal
-import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -14,22 +13,18 @@ import numpy as np
 import pytest
 
 from builders import couette_solver, make_solver, two_phase_box
+from launch import run_in_process, tisph
 from tisph import checkpoint
 from tisph.model import FLUID
 from tisph.params import InputError
 from tisph.solver import GAMMA_CHECK_EVERY, NumericalFailure
 
 ROOT = Path(__file__).resolve().parents[1]
-ENV = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
-           TI_SKIP_VERSION_CHECK="ON")
 COUETTE = ["couette", "--set", "Lz=2", "--no-render", "--quiet"]  # 200 fluid + 60 wall particles
 
 
-def tisph(*args, cwd, wait=True, timeout=240):
-    cmd = [sys.executable, "-m", "tisph", "run", *map(str, args)]
-    if not wait:
-        return subprocess.Popen(cmd, cwd=cwd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    return subprocess.run(cmd, cwd=cwd, env=ENV, capture_output=True, text=True, timeout=timeout)
+def tisph_run(*args, cwd, wait=True, timeout=240):
+    return tisph("run", *args, cwd=cwd, wait=wait, timeout=timeout)
 
 
 # ---- failure checks on constructed bad states -----------------------------------------------------------
@@ -129,12 +124,6 @@ def test_corrupt_checkpoint_is_an_input_error(tmp_path, damage):
 
 
 # ---- resume == uninterrupted (in-process runs, CPU f64) -------------------------------------------------
-def run_cli(*args):
-    from tisph import cli
-
-    return cli.main(["run", *map(str, args)])
-
-
 def assert_same_run(a: Path, b: Path):
     """Diagnostics byte for byte, and the final checkpoints (state + last good snapshot) bitwise."""
     assert (a / "diagnostics.csv").read_bytes() == (b / "diagnostics.csv").read_bytes()
@@ -149,12 +138,12 @@ def assert_same_run(a: Path, b: Path):
 
 def test_resume_equals_uninterrupted_run(tmp_path):
     common = [*COUETTE, "--t-end", "0.1", "--output-interval", "0.007", "--checkpoint-every", "20"]
-    assert run_cli(*common, "--out", tmp_path / "whole") == 0
+    assert run_in_process(*common, "--out", tmp_path / "whole") == 0
     # first session stops at step 45 (between output times and checkpoints), a second one finishes
-    assert run_cli(*common, "--out", tmp_path / "split", "--max-steps", 45) == 0
+    assert run_in_process(*common, "--out", tmp_path / "split", "--max-steps", 45) == 0
     summary = json.loads((tmp_path / "split" / "summary.json").read_text())
     assert summary["steps"] == 45
-    assert run_cli("--resume", tmp_path / "split", "--quiet") == 0
+    assert run_in_process("--resume", tmp_path / "split", "--quiet") == 0
     assert_same_run(tmp_path / "whole", tmp_path / "split")
     summary = json.loads((tmp_path / "split" / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["sessions"] == 2 and summary["steps"] == 80
@@ -164,9 +153,9 @@ def test_resume_equals_uninterrupted_run(tmp_path):
 
 def test_resume_to_a_later_end_time(tmp_path):
     out = tmp_path / "run"
-    assert run_cli(*COUETTE, "--t-end", "0.02", "--checkpoint-every", "1000", "--out", out) == 0
+    assert run_in_process(*COUETTE, "--t-end", "0.02", "--checkpoint-every", "1000", "--out", out) == 0
     rows = list(csv.DictReader(open(out / "diagnostics.csv")))
-    assert run_cli("--resume", out, "--t-end", "0.04", "--quiet") == 0
+    assert run_in_process("--resume", out, "--t-end", "0.04", "--quiet") == 0
     rows2 = list(csv.DictReader(open(out / "diagnostics.csv")))
     steps = [int(r["step"]) for r in rows2]
     assert rows2[: len(rows)] == rows and steps == sorted(set(steps))  # no gaps, no duplicates
@@ -187,7 +176,7 @@ def wait_for_rows(path: Path, rows: int, proc, timeout=180):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_writes_checkpoint_and_resume_matches(tmp_path, sig):
     args = [*COUETTE, "--t-end", "1.0", "--output-interval", "0.01", "--checkpoint-every", "500"]
-    proc = tisph(*args, "--out", tmp_path / "split", cwd=tmp_path, wait=False)
+    proc = tisph_run(*args, "--out", tmp_path / "split", cwd=tmp_path, wait=False)
     wait_for_rows(tmp_path / "split" / "diagnostics.csv", 15, proc)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
@@ -198,8 +187,8 @@ def test_signal_writes_checkpoint_and_resume_matches(tmp_path, sig):
     state = checkpoint.load(tmp_path / "split" / checkpoint.NAME)[0]
     assert int(state["steps"]) == summary["steps"]
     if sig == signal.SIGINT:  # the resumed run reproduces the uninterrupted one
-        assert run_cli("--resume", tmp_path / "split", "--quiet") == 0
-        assert run_cli(*args, "--out", tmp_path / "whole") == 0
+        assert run_in_process("--resume", tmp_path / "split", "--quiet") == 0
+        assert run_in_process(*args, "--out", tmp_path / "whole") == 0
         assert_same_run(tmp_path / "whole", tmp_path / "split")
 
 
@@ -228,7 +217,7 @@ def parse_every_file(folder: Path):
 
 def test_sigkill_leaves_no_corrupt_file_and_loses_at_most_one_interval(tmp_path):
     out, every = tmp_path / "run", 25
-    proc = tisph(*COUETTE[:-2], "--quiet", "--t-end", "1.0", "--output-interval", "0.00125",
+    proc = tisph_run(*COUETTE[:-2], "--quiet", "--t-end", "1.0", "--output-interval", "0.00125",
                  "--checkpoint-every", every, "--frames", 40, "--out", out, cwd=tmp_path, wait=False)
     wait_for_rows(out / "diagnostics.csv", 120, proc)
     proc.kill()
@@ -237,7 +226,7 @@ def test_sigkill_leaves_no_corrupt_file_and_loses_at_most_one_interval(tmp_path)
     last_row = int(list(csv.reader(open(out / "diagnostics.csv")))[-1][0])
     saved = int(checkpoint.load(out / checkpoint.NAME)[0]["steps"])
     assert saved % every == 0 and 0 <= last_row - saved <= every
-    done = tisph("--resume", out, "--t-end", "0.2", "--quiet", cwd=tmp_path)
+    done = tisph_run("--resume", out, "--t-end", "0.2", "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert not [p for p in out.rglob(".*")]  # stale temporaries removed
     parse_every_file(out)
@@ -338,7 +327,7 @@ def run_bad_input(root: Path, case: str):
     if "--out" not in args and "--resume" not in args:
         args += ["--out", str(earlier)]
     before = files_of(tmp)
-    proc = tisph(*args, "--quiet", cwd=tmp, timeout=300)
+    proc = tisph_run(*args, "--quiet", cwd=tmp, timeout=300)
     return proc, before, files_of(tmp)
 
 

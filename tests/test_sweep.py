@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from launch import tisph
 from tisph import sweep as sweep_module
 from tisph.cli import main
 
@@ -40,9 +41,7 @@ def write(tmp_path, text, name="spec.toml") -> Path:
 
 
 def cli(*args, timeout=300):
-    env = dict(os.environ, TI_SKIP_VERSION_CHECK="ON", MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "tisph", "sweep", *map(str, args)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+    return tisph("sweep", *args, timeout=timeout)
 
 
 BASE = 'scene = "shear_drop"\nres = 5\nt_end = 0.05\n'

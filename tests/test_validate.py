@@ -1,19 +1,17 @@
 """`python -m tisph validate`: the quick table runs, every row within its bound, and a row outside its bound
 or a failed run makes the command exit 1."""
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import tisph.validate as validate
+from launch import tisph
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_quick_table_within_bounds(tmp_path):
     """The quick validation table (coarse, short runs of every row) passes, and writes its JSON and table."""
-    proc = subprocess.run([sys.executable, "-m", "tisph", "validate", "--quick", "--out", str(tmp_path)], cwd=ROOT,
-                          capture_output=True, text=True)
+    proc = tisph("validate", "--quick", "--out", tmp_path, timeout=1800)
     print(proc.stdout[-3000:], proc.stderr[-1000:])
     record = json.loads((tmp_path / "validate.json").read_text())
     assert proc.returncode == 0 and record["passed"] and record["quick"]
@@ -38,7 +36,6 @@ def test_row_outside_its_bound_exits_1(tmp_path, monkeypatch):
 
 
 def test_unknown_case_is_refused(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "tisph", "validate", "--only", "nope", "--out", str(tmp_path / "v")],
-                          cwd=ROOT, capture_output=True, text=True)
+    proc = tisph("validate", "--only", "nope", "--out", tmp_path / "v")
     assert proc.returncode == 2 and "--only nope: allowed case names couette-2d" in proc.stderr
     assert not (tmp_path / "v").exists()

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from launch import tisph
 from tisph.render import read_diagnostics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -63,9 +64,8 @@ def tisph_run(tmp_path, arch, args, precision=None):
     cpu run is told --precision f32): (summary.json, diagnostics.csv as {column: array})."""
     out = tmp_path / arch
     flags = [] if precision is None else ["--precision", precision]
-    proc = subprocess.run([sys.executable, "-m", "tisph", "run", *args, "--arch", arch, *flags,
-                           "--no-render", "--quiet", "--out", str(out)],
-                          cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=600)
+    proc = tisph("run", *args, "--arch", arch, *flags, "--no-render", "--quiet", "--out", out, cwd=tmp_path,
+                 timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["backend"] == BACKEND[arch], summary
@@ -127,9 +127,8 @@ def test_surfactant_3d_half_box_mass(vulkan, tmp_path):
 def test_vulkan_f64_is_refused(tmp_path):
     """Needs no device: prepare() refuses the pair before Taichi starts."""
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "tisph", "run", "static_drop", "--res", "10", "--arch", "vulkan",
-                           "--precision", "f64", "--no-render", "--quiet", "--out", str(out)],
-                          cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=120)
+    proc = tisph("run", "static_drop", "--res", "10", "--arch", "vulkan", "--precision", "f64", "--no-render",
+                 "--quiet", "--out", out, cwd=tmp_path, timeout=120)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: --arch vulkan --precision f64: not supported"), lines
