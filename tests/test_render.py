@@ -10,7 +10,7 @@ from tisph.vtk import read_pvd, write_pvd, write_vtp
 DX = 0.1
 
 
-def snapshot(dim=2, t=0.5, gamma=False, flag="has_normal"):
+def snapshot(dim=2, t=0.5, gamma=False):
     """A lattice shear box: bulk, a drop of radius 1 (phase 1), wall layers, a linear shear velocity."""
     axes = [np.arange(-2 + DX / 2, 2, DX)] + ([np.arange(-1 + DX / 2, 1, DX)] if dim == 3 else []) + \
            [np.arange(-1.6 + DX / 2, 1.6, DX)]
@@ -24,7 +24,7 @@ def snapshot(dim=2, t=0.5, gamma=False, flag="has_normal"):
             "vol": np.full(len(x), DX**dim), "acc": np.zeros_like(x), "t": t, "step": 7}
     if gamma:
         rim = (np.abs(r - 1) < 1.5 * DX) & (kind == 0)
-        snap[flag] = rim.astype(np.int32)
+        snap["has_normal"] = rim.astype(np.int32)
         snap["gamma"] = np.where(rim, 1 + 0.8 * x[:, 0], 0.0)
     return snap
 
@@ -70,14 +70,12 @@ def test_gamma_range_ignores_band_edge_spikes():
     assert lo == 0.0 and 1.9 < hi <= 2.0
 
 
-@pytest.mark.parametrize("flag", ["interface", "has_normal", "normal_mag", None])
-def test_interface_mask_uses_what_the_snapshot_has(flag):
-    snap = snapshot(gamma=True, flag=flag or "unused")
-    rim = snap.pop("unused", snap.get(flag)).astype(bool)
-    if flag == "normal_mag":
-        snap["normal_mag"] = np.where(rim, 5.0, 0.0)
-    assert np.array_equal(render.interface_mask(snap), rim & (snap["gamma"] > 0) if flag is None else rim)
-    assert not render.interface_mask(snapshot()).any()
+def test_interface_mask_is_the_solver_flag_on_fluid_particles():
+    snap = snapshot(gamma=True)
+    rim = snap["has_normal"].astype(bool) & (snap["kind"] == 0)
+    assert rim.any() and np.array_equal(render.interface_mask(snap), rim)
+    del snap["has_normal"]
+    assert not render.interface_mask(snap).any()
 
 
 def test_3d_frames_show_the_xz_slab_through_the_centre():

@@ -5,7 +5,7 @@ moving walls at z = +-Lz/2). In 3D index 1 is y (vorticity direction). 2D simula
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -42,7 +42,6 @@ class Setup:
     surfactant: object = None  # SurfactantModel, or None for a clean interface
     gamma_init: np.ndarray | None = None  # (N,) initial Gamma per particle; uniform gamma0 if None
     kernel: str = "quintic"  # smoothing kernel (kernel.KERNELS), a compile-time choice
-    extra: dict = field(default_factory=dict)  # scene-specific data (e.g. drop centre)
 
     def __post_init__(self):
         n = len(self.x)

@@ -29,7 +29,6 @@ AXES_RECT = (0.06, 0.1, 0.8, 0.78)  # left, bottom, width, height (figure fracti
 COLOURBAR_RECT = (0.89, 0.18, 0.018, 0.62)
 MARKER_SCALE = 1.3  # discs slightly wider than dx: a disordered particle cloud still looks filled
 PNG_COMPRESSION = 3  # zlib level: fast, and frames of flat colours stay small
-NORMAL_EPS = 1e-3  # |grad c| below this fraction of its maximum counts as "no normal" (not on the interface)
 # scene parameters shown on a frame when the scene has them, with their printed names
 FRAME_PARAMS = {"Ca": "Ca", "Re": "Re", "viscosity_ratio": "λ", "gamma0": "Γ0", "Pe_s": "Pe_s", "beta": "β"}
 SURFACTANT_PARAMS = ("gamma0", "Pe_s", "beta")  # not shown for a clean interface (gamma0 = 0)
@@ -42,20 +41,12 @@ def particle_colours(snap: dict) -> np.ndarray:
 
 
 def interface_mask(snap: dict) -> np.ndarray:
-    """Fluid particles on the interface: the solver's 'interface' or 'has_normal' flag, else a non-zero normal
-    ('normal_mag'), else a positive 'gamma'; none when the snapshot has none of these."""
+    """Fluid particles on the interface: the solver's 'has_normal' flag (in every snapshot of a run with surface
+    tension); none without it."""
     fluid = snap["kind"] == FLUID
-    flag = next((k for k in ("interface", "has_normal") if k in snap), None)
-    if flag:
-        mask = np.asarray(snap[flag]).astype(bool)
-    elif "normal_mag" in snap:
-        nm = np.nan_to_num(np.asarray(snap["normal_mag"], float))
-        mask = nm > NORMAL_EPS * max(nm.max(), 1e-300)
-    elif "gamma" in snap:
-        mask = np.nan_to_num(np.asarray(snap["gamma"], float)) > 0
-    else:
-        mask = np.zeros(len(fluid), bool)
-    return mask & fluid
+    if "has_normal" not in snap:
+        return np.zeros(len(fluid), bool)
+    return np.asarray(snap["has_normal"]).astype(bool) & fluid
 
 
 def view_mask(snap: dict, dx: float) -> np.ndarray:
