@@ -126,6 +126,15 @@ def pysph_row(python, scheme, res, work: Path) -> dict:
             "wall_s": r["wall_s"], "steps": r["steps"], "pysph_version": r["pysph_version"], "command": command}
 
 
+def report(row: dict, part: str, label: str) -> dict:
+    """The row with its part, label and signed error (measured - exact) / exact, and one progress line."""
+    row.update(part=part, label=label)
+    if "error" in row:
+        row["signed_error"] = (row["measured"] - row["exact"]) / row["exact"] if row["exact"] else row["error"]
+    print(json.dumps({k: row.get(k) for k in ("case", "status", "error", "wall_s")}), flush=True)
+    return row
+
+
 def observed_order(points):
     """Least-squares slope of log|error| on log(dx), and whether the signed error changed sign."""
     res = np.array([p["res"] for p in points], float)
@@ -203,25 +212,15 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     record = provenance("python benchmarks/time_vs_error.py")
     for (part, label, case), row in zip(todo, rows):
-        row.update(part=part, label=label)
-        if "error" in row:
-            row["signed_error"] = (row["measured"] - row["exact"]) / row["exact"] if row["exact"] else row["error"]
-        print(json.dumps({k: row.get(k) for k in ("case", "status", "error", "wall_s")}), flush=True)
+        report(row, part, label)
     if "pysph" in parts:
         for scheme, resolutions in PYSPH.items():
             for res in resolutions[:1] if args.quick else resolutions:
-                row = pysph_row(args.pysph_python, scheme, res, work) | {"part": "pysph", "label": f"PySPH {scheme}"}
-                row["signed_error"] = (row["measured"] - row["exact"]) / row["exact"] if "error" in row else None
-                print(json.dumps({k: row.get(k) for k in ("case", "status", "error", "wall_s")}), flush=True)
-                rows.append(row)
+                rows.append(report(pysph_row(args.pysph_python, scheme, res, work), "pysph", f"PySPH {scheme}"))
+        static = full_rows()["static-drop-2d"]
         for res in sorted({r for rs in PYSPH.values() for r in (rs[:1] if args.quick else rs)}):
-            case = dataclasses.replace(full_rows()["static-drop-2d"], name=f"static-drop-2d-res{res:g}-with-pysph",
-                                       res=res)
-            row = run_case(case, work, 1, reuse=True) | {"part": "pysph", "label": f"{DEFAULT}, beside PySPH"}
-            if "error" in row:
-                row["signed_error"] = (row["measured"] - row["exact"]) / row["exact"]
-            print(json.dumps({k: row.get(k) for k in ("case", "status", "error", "wall_s")}), flush=True)
-            rows.append(row)
+            case = dataclasses.replace(static, name=f"static-drop-2d-res{res:g}-with-pysph", res=res)
+            rows.append(report(run_case(case, work, 1, reuse=True), "pysph", f"{DEFAULT}, beside PySPH"))
     for r in rows:  # tisph's static drop: the same statistics over its window (the second half, t in [5, 10])
         csv_path = work / r["case"] / "diagnostics.csv"
         if "error" in r and "fluctuation" not in r and r.get("scene") == "static_drop" and csv_path.exists():
