@@ -222,19 +222,20 @@ def carrier_labels(x_drop, labels, main, x_carrier, reach, period_x=None):
     x_drop, x_carrier = _as_points(x_drop), _as_points(x_carrier)
     if len(x_drop) == 0 or len(x_carrier) == 0:
         return np.full(len(x_carrier), main)
-    y, box = _frame(np.concatenate((x_drop, x_carrier)), reach, period_x)  # one frame for both sets
-    dist, nearest = cKDTree(y[:len(x_drop)], boxsize=box).query(y[len(x_drop):], distance_upper_bound=reach)
+    owner = nearest(x_drop, x_carrier, period_x, reach)
     out = np.full(len(x_carrier), main)
-    found = np.isfinite(dist)
-    out[found] = labels[nearest[found]]
+    out[owner >= 0] = labels[owner[owner >= 0]]
     return out
 
 
-def nearest(x_from, x_to, period_x=None):
-    """For each point of ``x_to``, the index of its nearest point of ``x_from`` (minimum image in x)."""
-    y, box = _frame(np.concatenate((x_from, x_to)), float(np.ptp(np.concatenate((x_from, x_to)), axis=0).max())
-                    + 1.0, period_x)
-    return cKDTree(y[:len(x_from)], boxsize=box).query(y[len(x_from):])[1]
+def nearest(x_from, x_to, period_x=None, reach=None):
+    """For each point of ``x_to``, the index of its nearest point of ``x_from`` (minimum image in x); with
+    ``reach``, -1 where none is within it."""
+    both = np.concatenate((x_from, x_to))
+    y, box = _frame(both, reach if reach else float(np.ptp(both, axis=0).max()) + 1.0, period_x)  # one frame
+    dist, index = cKDTree(y[:len(x_from)], boxsize=box).query(y[len(x_from):],
+                                                              distance_upper_bound=reach or np.inf)
+    return np.where(np.isfinite(dist), index, -1)
 
 
 def split_position(x_parent, vol, piece, period_x=None):
