@@ -122,6 +122,20 @@ def test_arch_and_precision_reach_every_case(tmp_path):
         assert case.arguments[i:i + 4] == ("--arch", "cpu", "--precision", "f32")
 
 
+def test_command_line_res_and_t_end_replace_the_spec(tmp_path, capsys):
+    spec = write(tmp_path, BASE + "[axes]\nCa = [0.2, 0.3]\n")
+    plan = sweep_module.load(spec, tmp_path / "out", {"res": 7.5, "t_end": 2.0})
+    for case in plan.cases:
+        i = case.arguments.index("--res")
+        assert case.arguments[i:i + 4] == ("--res", "7.5", "--t-end", "2.0")
+    assert sweep_module.default_out(spec, 15.0, None) == Path("runs/sweep-spec-res15")
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--res", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "res = 1.0: allowed a number of particles per R in [2, 400]" in err[0], err
+    assert not out.exists()
+
+
 def test_union_of_axis_tables_without_duplicates(tmp_path):
     """[[axes]]: a Ca line at Re = 1 and a Re line at Ca = 0.4 share the case Ca = 0.4, Re = 1 (listed once);
     derived values and the preset's come through to the run arguments."""

@@ -94,7 +94,11 @@ def main(argv=None) -> int:
     sweep_p = sub.add_parser("sweep", help="a parameter map: every case of a TOML spec as a run directory")
     sweep_p.add_argument("spec", help="TOML file: preset or scene, [set], [derive], [axes] (README: sweeps)")
     sweep_p.add_argument("--out", default=None, help="writes cases/, sweep.csv, sweep.json and map.png here "
-                                                     "(default runs/sweep-SPEC_STEM)")
+                                                     "(default runs/sweep-SPEC_STEM, plus -resR/-tT when given)")
+    sweep_p.add_argument("--res", type=float, default=None, metavar="R",
+                         help="every case at this resolution instead of the spec's res")
+    sweep_p.add_argument("--t-end", type=float, default=None, metavar="T",
+                         help="every case to this end time instead of the spec's t_end")
     sweep_p.add_argument("--workers", type=int, default=None, metavar="N",
                          help="cases at a time on this machine (default 1)")
     sweep_p.add_argument("--threads-per-case", type=int, default=1, metavar="N",
@@ -111,7 +115,7 @@ def main(argv=None) -> int:
 
         try:
             return sweep(args.spec, args.out, args.workers, args.threads_per_case, args.scheduler,
-                         args.checkpoint_seconds, args.map_only)
+                         args.checkpoint_seconds, args.map_only, args.res, args.t_end)
         except InputError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2

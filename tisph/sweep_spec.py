@@ -212,12 +212,13 @@ def axis_tables(spec: dict, scene, fixed: dict) -> list[dict]:
     return out
 
 
-def load(path, out: Path) -> Sweep:
+def load(path, out: Path, settings: dict | None = None) -> Sweep:
     """The checked sweep of the spec file at `path`, every case prepared as `run` would for its folder
-    OUT/cases/NAME (InputError else)."""
+    OUT/cases/NAME (InputError else). `settings` (res, t_end) given on the command line replace the spec's."""
     path = Path(path)
     try:
-        return build(path, read_toml(path), Path(out))
+        spec = read_toml(path)
+        return build(path, {**spec, **{k: v for k, v in (settings or {}).items() if v is not None}}, Path(out))
     except InputError as err:
         raise InputError(f"{path}: {err}") from None
 
