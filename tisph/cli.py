@@ -36,7 +36,10 @@ def add_run_arguments(p: argparse.ArgumentParser):
     p.add_argument("--live", default=None, metavar="FILE",
                    help="TOML file of live parameters (e.g. Ca = 0.3), re-read every 10 steps while running")
     p.add_argument("--gui", action="store_true",
-                   help="interactive 2D window: sliders for the live parameters, SPACE pause, r reset, s screenshot")
+                   help="live window (2D; 3D needs a Vulkan device): Gamma colours, D(t) trace, sliders for the live "
+                        "parameters; SPACE pause, r restart, s screenshot, m record a movie, 1/2/3 presets, ESC quit")
+    p.add_argument("--gui-frames", type=int, default=None, metavar="N",
+                   help="with --gui: close the window after N frames, saving the last as OUT/window.png")
     p.add_argument("--arrows", action="store_true", help="velocity arrows on the frames")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--checkpoint-every", type=int, default=None, metavar="N",
@@ -50,7 +53,8 @@ def add_run_arguments(p: argparse.ArgumentParser):
 RESUME_FIXED = (("scene", "SCENE"), ("preset", "--preset"), ("set", "--set"), ("dim", "--dim"), ("res", "--res"),
                 ("arch", "--arch"), ("precision", "--precision"), ("out", "--out"),
                 ("output_interval", "--output-interval"), ("no_render", "--no-render"), ("frames", "--frames"),
-                ("vtk", "--vtk"), ("gif", "--gif"), ("live", "--live"), ("gui", "--gui"), ("arrows", "--arrows"))
+                ("vtk", "--vtk"), ("gif", "--gif"), ("live", "--live"), ("gui", "--gui"),
+                ("gui_frames", "--gui-frames"), ("arrows", "--arrows"))
 
 
 def check_resume_arguments(args):
@@ -143,7 +147,8 @@ def main(argv=None) -> int:
                      t_end=args.t_end, overrides=overrides, arch=args.arch or "cpu", precision=args.precision,
                      max_steps=args.max_steps, out=args.out, output_interval=args.output_interval,
                      render=not args.no_render, quiet=args.quiet, frames=args.frames, vtk=args.vtk, gif=args.gif,
-                     arrows=args.arrows, live=args.live, gui=args.gui, checkpoint_every=args.checkpoint_every,
-                     checkpoint_seconds=args.checkpoint_seconds, resume=args.resume)
+                     arrows=args.arrows, live=args.live, gui=args.gui, gui_frames=args.gui_frames,
+                     checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds,
+                     resume=args.resume)
     code, _ = run(req)
     return code

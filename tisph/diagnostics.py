@@ -102,14 +102,19 @@ def deformation(x, vol=None, period_x=None):
     Returns dict(D, angle_deg in (-90, 90], a, b, centroid).
     """
     I, c = gyration_xz(x, vol, period_x)
+    return shape_of_gyration(I, np.asarray(x).shape[1]) | {"centroid": c}
+
+
+def shape_of_gyration(I, dim: int) -> dict:
+    """D, angle_deg, a and b of the x-z gyration block I of a drop in `dim` dimensions (see deformation)."""
     lam, vec = np.linalg.eigh(I)                    # ascending
     lam = np.clip(lam, 0.0, None)
-    k = 4.0 if np.asarray(x).shape[1] == 2 else 5.0
+    k = 4.0 if dim == 2 else 5.0
     a, b = np.sqrt(k * lam[1]), np.sqrt(k * lam[0])
     ang = np.degrees(np.arctan2(vec[1, 1], vec[0, 1]))
     ang = ang + 180.0 if ang <= -90.0 else (ang - 180.0 if ang > 90.0 else ang)
     D = (a - b) / (a + b) if a + b > 0 else 0.0
-    return dict(D=float(D), angle_deg=float(ang), a=float(a), b=float(b), centroid=c)
+    return dict(D=float(D), angle_deg=float(ang), a=float(a), b=float(b))
 
 
 def interface_deformation(x_interface, centroid, period_x=None, band=None):

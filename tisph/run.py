@@ -19,7 +19,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from . import checkpoint, rundir
-from .gui import check_display
 from .live import LiveFile, LiveParameters, parse_live
 from .memory import check_memory
 from .movie import FrameWriter, render_final
@@ -55,7 +54,8 @@ class RunRequest:
     gif: bool = False
     arrows: bool = False  # velocity arrows on the frames
     live: str | None = None  # TOML file of live parameters, re-read while running
-    gui: bool = False  # interactive 2D window with sliders for the live parameters
+    gui: bool = False  # the live window (gui.py; 3D: window3d.py) with sliders for the live parameters
+    gui_frames: int | None = None  # close the window after this many frames, saving the last as window.png
     checkpoint_every: int | None = None  # steps between checkpoints
     checkpoint_seconds: float | None = None  # wall-clock seconds between checkpoints
     resume: str | None = None  # set by resume_request: continue the run saved in this directory
@@ -129,7 +129,11 @@ def prepare(req: RunRequest) -> Prepared:
     if not req.output_interval > 0:
         raise InputError(f"--output-interval {req.output_interval}: allowed a positive time")
     check_checkpoint_options(req)
+    if req.gui_frames is not None and (not req.gui or not isinstance(req.gui_frames, int) or req.gui_frames < 1):
+        raise InputError(f"--gui-frames {req.gui_frames}: allowed a whole number >= 1, with --gui")
     if req.gui:
+        from .gui import check_display
+
         check_display(req.dim)
     live_file = LiveFile(req.live) if req.live else None
     initial_live = {}  # the file's values apply from t = 0 (a resumed run has them in its parameters)
@@ -179,8 +183,10 @@ def describe(prep: Prepared) -> str:
 class Runner:
     """Steps a prepared scene to t_end, writing diagnostics at every output interval (and checkpoints)."""
 
-    def __init__(self, prep: Prepared, resumed: tuple | None = None):
-        self.prep, self.req, self.resumed = prep, prep.request, resumed
+    def __init__(self, prep: Prepared, resumed: tuple | None = None, observer=None):
+        """observer(runner) is called after every step (the live window's Session); False stops the run with
+        status 'closed'."""
+        self.prep, self.req, self.resumed, self.observer = prep, prep.request, resumed, observer
         self.csv = rundir.DiagnosticsCSV(prep.out / "diagnostics.csv")
         self.history, self.last_good, self.sim, self.backend = [], None, None, None
         self.frames = FrameWriter.for_run(prep)
@@ -206,7 +212,8 @@ class Runner:
         self.backend = init_taichi(req.arch, req.precision)
         self.sim = Solver(prep.setup, prep.numerics, prep.values["density_error_bound"], prep.values["curvature"])
         self.live = LiveParameters(prep.scene, prep.values, req.dim, req.res, self.sim)
-        self.window = self.open_window() if req.gui else None
+        if self.observer is not None:
+            self.observer.attach(self)
         if self.resumed:
             self.restore(*self.resumed)
         else:
@@ -227,6 +234,7 @@ class Runner:
                         status, failure = "interrupted", f"interrupted by {signals.caught}"
                         break
                     if not self.advance(bar):
+                        status = "closed"
                         break
                     if self.schedule.due(sim.steps):
                         self.save_checkpoint()
@@ -238,18 +246,19 @@ class Runner:
                     bar.close()
             if status == "interrupted" or (status == "ok" and self.schedule.enabled):
                 self.save_checkpoint()  # before the closing row, so a resumed run's rows match an uninterrupted one
-            if status == "ok" and self.history[-1]["step"] != sim.steps:
+            if status in ("ok", "closed") and self.history[-1]["step"] != sim.steps:
                 self.row(self.dt)
         return self.summary(status, failure)
 
     def advance(self, bar) -> bool:
-        """One step, then live edits, the window, a diagnostics row and a frame when due; False: window closed."""
+        """One step, then live edits, the observer, a diagnostics row and a frame when due; False: the observer
+        stopped the run."""
         sim, req = self.sim, self.req
         t0 = time.perf_counter()
         self.dt = sim.step()
         if self.prep.live_file and sim.steps % LIVE_POLL_STEPS == 0:
             self.poll_live()
-        if self.window and sim.steps % LIVE_POLL_STEPS == 0 and not self.interact():
+        if self.observer is not None and not self.observer(self):
             return False
         if not hasattr(self, "compiled"):  # the first step of a session compiles the stepping kernels
             self.compiled = True
@@ -302,28 +311,6 @@ class Runner:
             self.live.log.append((self.sim.steps, self.sim.t, "rejected", None, str(err)))
             print(f"\nlive: edit rejected, run unchanged: {err}", file=sys.stderr)
 
-    def open_window(self):
-        from .gui import LiveWindow
-
-        st = self.prep.setup
-        self.initial_state = self.sim.state()
-        return LiveWindow(self.live, st.box_lo, st.box_hi, st.dx, self.prep.out)
-
-    def interact(self) -> bool:
-        """Draw, handle keys and sliders; hold here while paused. False when the window closes."""
-        win, message = self.window, ""
-        while True:
-            if not win.events():
-                return False
-            if win.reset_requested:
-                win.reset_requested = False
-                self.sim.load_state(self.initial_state)
-                self.live.log.append((0, 0.0, "reset", None, None))
-            message = win.apply_sliders() or message
-            win.draw(self.sim.snapshot(), message)
-            if not win.paused:
-                return True
-
     def frame(self):
         if self.frames:
             self.frames.maybe_write(self.sim.t, self.sim.snapshot, self.history[-1])
@@ -359,11 +346,15 @@ class Runner:
 
 
 def run(req: RunRequest) -> tuple[int, dict | None]:
-    """Validate, run and save; returns (exit code, summary)."""
+    """Validate, run and save (with --gui: the live window's runs); returns (exit code, summary)."""
     try:
         resumed = None
         if req.resume:
             req, resumed = resume_request(req)
+        if req.gui:
+            from .gui import interactive
+
+            return interactive(req, execute)
         prep = prepare(req)
         if resumed and len(resumed[0]["x"]) != len(prep.setup.x):
             raise InputError(f"--resume {req.resume}: checkpoint has {len(resumed[0]['x'])} particles, the saved "
@@ -371,11 +362,17 @@ def run(req: RunRequest) -> tuple[int, dict | None]:
     except (InputError, DomainError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INPUT, None
+    return execute(prep, None, resumed)
+
+
+def execute(prep: Prepared, observer=None, resumed: tuple | None = None) -> tuple[int, dict]:
+    """Run a prepared request into its folder: config, steps, summary, pictures; (exit code, summary)."""
+    req = prep.request
     prep.out.mkdir(parents=True, exist_ok=True)
     if not req.quiet:
         print(describe(prep) + (f"; resuming at step {int(resumed[0]['steps'])}" if resumed else ""))
     write_config(prep)
-    runner = Runner(prep, resumed)
+    runner = Runner(prep, resumed, observer)
     summary = runner.run()
     summary.update(runner.render(summary["wall_s"]))
     rundir.write_json(prep.out / "summary.json", summary)
@@ -388,9 +385,9 @@ def run(req: RunRequest) -> tuple[int, dict | None]:
               f"{prep.out / checkpoint.NAME}; continue with: python -m tisph run --resume {prep.out}", file=sys.stderr)
         return EXIT_OK, summary
     if not req.quiet:
-        print(f"done: {summary['steps']} steps in {summary['wall_s']:.1f} s "
-              f"({summary['particle_steps_per_s'] or 0:.3g} particle-steps/s), rendering {summary['render_s']:.1f} s "
-              f"({100 * summary['render_fraction']:.0f} %); output in {prep.out}")
+        print(f"{'closed' if summary['status'] == 'closed' else 'done'}: {summary['steps']} steps in "
+              f"{summary['wall_s']:.1f} s ({summary['particle_steps_per_s'] or 0:.3g} particle-steps/s), rendering "
+              f"{summary['render_s']:.1f} s ({100 * summary['render_fraction']:.0f} %); output in {prep.out}")
     return EXIT_OK, summary
 
 
