@@ -42,6 +42,44 @@ def test_demo_writes_every_output(run_dir):
     assert summary["render_s"] > 0 and 0 < summary["render_fraction"] < 1
 
 
+def test_demo_diagnostics_plot_teaches_the_right_numbers(run_dir):
+    """diagnostics.png: the kernel-averaged Gamma_max (not the per-particle one, which band-edge spikes push to
+    5-12) with the level 1/beta where alpha reaches 0, and D with the 2D small-deformation theory D = Ca."""
+    csv = run_dir / "diagnostics.csv"
+    panels = {p["column"]: p for p in render.diagnostic_panels(csv)}
+    assert list(panels) == ["D", "gamma_max_smooth"] == render.plot_diagnostics(csv, run_dir / "again.png")
+    gamma = panels["gamma_max_smooth"]
+    assert np.allclose(gamma["values"], render.read_diagnostics(csv)["gamma_max_smooth"])
+    (label, level), = gamma["references"]
+    assert np.allclose(level, 3.0) and "1/β" in label  # the demo's beta = 1/3 (config.json parameters)
+    (label, theory), = panels["D"]["references"]
+    assert np.allclose(theory, 0.3) and "D = Ca" in label  # the demo's Ca = 0.3, 2D first order
+    assert not_blank(iio.imread(run_dir / "diagnostics.png"))
+
+
+def test_diagnostics_plot_lines_follow_the_config(tmp_path):
+    """beta = 0: no 1/beta line; a scene without a deformation theory (static drop): no D line; 3D shear drop:
+    Taylor (P13) and Shapira-Haber (SH) at the run's Ca and lambda; a live Ca column moves the theory line."""
+    from tisph.theory import confined_deformation, taylor_deformation
+
+    def panels(config, csv):
+        (tmp_path / "config.json").write_text(json.dumps(config))
+        (tmp_path / "diagnostics.csv").write_text(csv)
+        return {p["column"]: p["references"] for p in render.diagnostic_panels(tmp_path / "diagnostics.csv")}
+
+    rows = "step,t,D,gamma_max,gamma_max_smooth\n0,0,0,1,1\n10,1,0.2,9,1.5\n"
+    clean_beta = {"scene": "shear_drop", "dim": 2, "parameters": {"Ca": 0.2, "gamma0": 1.0, "beta": 0.0}}
+    refs = panels(clean_beta, rows)
+    assert refs["gamma_max_smooth"] == [] and np.allclose(refs["D"][0][1], 0.2)
+    assert panels({"scene": "static_drop", "dim": 2, "parameters": {"beta": 0.5}}, rows)["D"] == []
+    three = {"scene": "shear_drop", "dim": 3, "parameters": {"Ca": 0.2, "viscosity_ratio": 2.0, "Lz": 4.0}}
+    (taylor, d_t), (walls, d_sh) = panels(three, rows)["D"]
+    assert "Taylor" in taylor and np.allclose(d_t, taylor_deformation(0.2, 2.0))
+    assert "Shapira" in walls and np.allclose(d_sh, confined_deformation(0.2, 4.0, 2.0))
+    live = panels(clean_beta, "step,t,D,Ca\n0,0,0,0.2\n10,1,0.1,0.1\n")["D"][0][1]
+    assert np.allclose(live, [0.2, 0.1])
+
+
 def test_demo_frames_are_pictures_of_particles(run_dir):
     pngs = sorted((run_dir / "frames").glob("frame_*.png"))
     assert len(pngs) == FRAMES
