@@ -185,7 +185,7 @@ class Session:
                     self.window.reset_sliders()
                     self.message = str(err)
             self.sample()
-            self.window.draw(self.info("paused (SPACE)" if self.paused else state))
+            self.window.draw(self.info("paused (SPACE)" if self.paused and state == "running" else state))
             if self.recorder.on:
                 self.recorder.add(self.window.image())
             self.frames += 1

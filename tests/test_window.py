@@ -1,0 +1,166 @@
+"""The live window (gui.py, controls.py, screen.py): a scripted window drives the Session through every key
+(restart, preset switch, recording, screenshot, quit, a rejected and an accepted slider change), each run an
+ordinary run directory; the real 2D window under Xvfb draws Gamma colours and its colour bar; the device-side
+shape agrees with diagnostics.deformation; the frame pacing; bad --gui options are one line and exit 2."""
+import json
+
+import imageio
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from display import display
+from launch import ENV, tisph
+from tisph import controls, gui
+from tisph.run import RunRequest, execute, run
+from tisph.screen import colour_table
+
+SMALL = ["--preset", "fig2-surfactant", "--res", "5", "--t-end", "0.3"]
+
+
+class ScriptedWindow:
+    """Window2D's interface without a display: keys and slider moves come from a script of (frame, event)."""
+
+    def __init__(self, script):
+        self.script, self.frame, self.drawn, self.shown = dict(script), 0, [], []
+
+    def attach(self, runner):
+        from tisph.screen import Screen
+
+        self.live, self.screen, self.moves = runner.live, Screen(runner.sim), {}
+
+    def keys(self):
+        self.frame += 1
+        event = self.script.pop(self.frame, None)
+        if isinstance(event, dict):
+            self.moves = event
+            return []
+        return [event] if event else []
+
+    def slider_changes(self):
+        moves, self.moves = self.moves, {}
+        return moves
+
+    def reset_sliders(self):
+        self.reset = dict(self.live.values)
+
+    def draw(self, info):
+        self.drawn.append(info)
+
+    def image(self):
+        return np.full((64, 96, 3), 40 * (len(self.drawn) % 6), np.uint8)
+
+    def show(self, path=None):
+        if path:
+            iio.imwrite(path, self.image())
+        self.shown.append(path)
+
+    def close(self):
+        self.closed = True
+
+
+def session_run(tmp_path, monkeypatch, script, **request):
+    window = ScriptedWindow(script)
+    monkeypatch.setattr(gui, "open_window", lambda dim: window)
+    monkeypatch.setenv("DISPLAY", ":scripted")  # check_display looks for one; the scripted window needs none
+    req = RunRequest(**{"preset": "fig2-surfactant", "res": 5, "t_end": 0.3, "out": str(tmp_path / "live"),
+                        "quiet": True, "gui": True, **request})
+    return gui.interactive(req, execute), window
+
+
+def test_session_sliders_recording_and_screenshot(tmp_path, monkeypatch):
+    script = {2: {"Ca": 0.3}, 3: {"Ca": 99.0}, 4: "m", 8: "m", 9: "s", 11: "quit"}
+    (code, summary), window = session_run(tmp_path, monkeypatch, script)
+    assert code == 0 and window.closed and summary["status"] == "closed"
+    out = tmp_path / "live"
+    # the accepted slider move reached the run and is logged; the rejected one reset the sliders, with its reason
+    log = json.loads((out / "summary.json").read_text())["live_changes"]
+    assert [(e["name"], e["new"]) for e in log] == [("Ca", 0.3)]
+    assert window.reset["Ca"] == 0.3 and any("'Ca' = 99" in d["message"] for d in window.drawn)
+    # m ... m recorded the frames in between into a movie; s saved the next frame
+    assert imageio.v2.get_reader(out / "recording_001.mp4").count_frames() == 4
+    assert (out / "screenshot_001.png").exists() and window.shown[8] == str(out / "screenshot_001.png")  # frame 9
+    # every frame carried the trace, the frame rate and the fixed Gamma range (1/beta = 3)
+    info = window.drawn[-1]
+    assert info["gamma_top"] == pytest.approx(3.0) and info["trace"].shape == (10, 3) and info["steps_per_frame"] >= 1
+
+
+def test_session_restart_and_preset_switch(tmp_path, monkeypatch):
+    script = {2: {"Ca": 0.3}, 4: "r", 7: "1", 9: "quit"}
+    (code, summary), window = session_run(tmp_path, monkeypatch, script)
+    assert code == 0 and summary["status"] == "closed"
+    # r started the run again in its folder from t = 0, with the parameters as they were (Ca = 0.3)
+    first = tmp_path / "live"
+    assert json.loads((first / "config.json").read_text())["parameters"]["Ca"] == 0.3
+    rows = (first / "diagnostics.csv").read_text().splitlines()
+    assert rows[1].split(",")[1] == "0.0"
+    # 1 started the clean preset in its own folder, with the preset's own values
+    clean = json.loads((tmp_path / "live-fig2-clean" / "config.json").read_text())
+    assert clean["preset"] == "fig2-clean" and clean["parameters"]["gamma0"] == 0.0
+    assert window.drawn[-1]["gamma_top"] is None and window.drawn[-1]["title"] == "fig2-clean"
+
+
+def test_session_after_t_end_waits_for_a_key_and_frame_limit(tmp_path, monkeypatch):
+    (code, summary), window = session_run(tmp_path, monkeypatch, {60: "quit"}, t_end=0.02)
+    assert code == 0 and summary["status"] == "ok" and summary["t"] >= 0.02 - 1e-12
+    assert window.drawn[-1]["state"] == "finished" and "finished at t" in window.drawn[-1]["message"]
+    (code, summary), window = session_run(tmp_path, monkeypatch, {}, gui_frames=3)
+    assert code == 0 and summary["status"] == "closed" and len(window.drawn) == 3
+    assert window.shown[-1] == str(tmp_path / "live" / "window.png") and (tmp_path / "live" / "window.png").exists()
+
+
+def test_live_shape_matches_the_diagnostics(ti_cpu):
+    from tisph import Simulation
+
+    sim = Simulation(preset="fig7-tipstreaming", res=5)
+    sim.advance(1.0)
+    from tisph.screen import Screen
+
+    screen = Screen(sim.solver)
+    screen.shape()  # the first call finds the centroid from (0, 0)
+    assert screen.shape() == pytest.approx(sim.diagnostics()["D"], rel=1e-9)
+
+
+def test_pacer_holds_the_frame_budget():
+    pacer = controls.Pacer(target_fps=30, smoothing=1.0)
+    pacer.stepped(0.010, 2)  # 5 ms a step
+    pacer.drawn(0.013)  # 20 ms of the 33 ms budget left
+    assert pacer.steps_per_frame == 4
+    pacer.drawn(0.050)  # drawing alone over budget: still one step a frame
+    assert pacer.steps_per_frame == 1
+
+
+def test_gamma_range_is_fixed_by_the_isotherm():
+    assert controls.gamma_top({"gamma0": 1.0, "beta": 1 / 3}) == pytest.approx(3.0)
+    assert controls.gamma_top({"gamma0": 1.0, "beta": 0.05}) == pytest.approx(controls.GAMMA_TOP_MAX)
+    assert controls.gamma_top({"gamma0": 0.0, "beta": 1 / 3}) is None
+
+
+def test_bad_gui_options_are_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    for request, message in ((dict(gui=True), "--gui: no display found"),
+                             (dict(gui_frames=3), "--gui-frames 3: allowed a whole number >= 1, with --gui")):
+        out = tmp_path / "x"
+        assert run(RunRequest(preset="fig2-clean", res=5, out=str(out), **request))[0] == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
+        assert not out.exists()
+
+
+def test_window_2d_draws_gamma_colours(tmp_path):
+    with display() as name:
+        out = tmp_path / "w"
+        env = dict(ENV, DISPLAY=name)
+        proc = tisph("run", *SMALL, "--gui", "--gui-frames", "8", "--out", out, "--quiet", env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "summary.json").read_text())["status"] == "closed"
+    image = iio.imread(out / "window.png")[..., :3].astype(float) / 255
+    pixels = image.reshape(-1, 3)
+    # the uniform Gamma0 = 1 of the interface is 1/3 of the range [0, 1/beta = 3]: viridis(1/3)
+    target = colour_table()[85]
+    assert (np.abs(pixels - target).max(axis=1) < 0.03).sum() > 100
+    # the colour bar: the table's two ends
+    for end in (colour_table()[0], colour_table()[255]):
+        assert (np.abs(pixels - end).max(axis=1) < 0.03).sum() > 10
+    assert len(np.unique((pixels * 255).astype(int), axis=0)) > 50  # not blank
