@@ -83,6 +83,8 @@ def test_session_sliders_recording_and_screenshot(tmp_path, monkeypatch):
     # every frame carried the trace, the frame rate and the fixed Gamma range (1/beta = 3)
     info = window.drawn[-1]
     assert info["gamma_top"] == pytest.approx(3.0) and info["trace"].shape == (10, 3) and info["steps_per_frame"] >= 1
+    window_stats = summary["window"]
+    assert window_stats["frames"] == 10 and window_stats["frames_per_s"] > 0 and window_stats["steps_per_frame"] >= 1
 
 
 def test_session_restart_and_preset_switch(tmp_path, monkeypatch):

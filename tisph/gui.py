@@ -22,9 +22,9 @@ from . import controls
 from .params import InputError
 from .screen import Screen, colour_table, pack_rgb
 
-SIZE = (960, 600)  # window pixels
-BOX_AREA = (0.02, 0.10, 0.96, 0.52)  # left, bottom, width, height of the region the box is drawn in
-TRACE_AREA = (0.50, 0.68, 0.27, 0.26)  # the sliders take the top right
+SIZE = (800, 520)  # window pixels (showing costs in proportion: ~10 ms a frame at this size under Xvfb)
+BOX_AREA = (0.01, 0.10, 0.74, 0.52)  # left, bottom, width, height: left of the sliders (ti.GUI: top right)
+TRACE_AREA = (0.46, 0.64, 0.28, 0.26)
 SHOWN = {"Ca": "Ca", "Re": "Re", "viscosity_ratio": "lambda", "gamma0": "Gamma0", "Pe_s": "Pe_s", "beta": "beta"}
 TEXT_RGB, FRAME_RGB, D_RGB, GAMMA_RGB = 0x000000, 0x808080, 0xD9543A, 0x2A788E
 
@@ -59,8 +59,9 @@ class Window2D:
         w_px, h_px = self.gui.res
         left, bottom, width, height = BOX_AREA
         scale = min(width / (hi[0] - lo[0]), height * h_px / w_px / (hi[-1] - lo[-1]))  # window-x units per length
-        self.mapping = (lo[0] - (width / scale - (hi[0] - lo[0])) / 2 - left / scale, lo[-1], scale,
-                        scale * w_px / h_px, bottom)
+        z_scale = scale * w_px / h_px  # equal pixel scales on both axes; the box centred in its area
+        self.mapping = (lo[0] - (width / scale - (hi[0] - lo[0])) / 2 - left / scale, lo[-1], scale, z_scale,
+                        bottom + (height - (hi[-1] - lo[-1]) * z_scale) / 2)
         self.radius = max(1.0, 0.6 * scale * w_px * st.dx)
         for p in self.live.scene.params.params:  # ti.GUI cannot remove a slider: every run has the same scene
             if p.live and p.name not in self.sliders:
@@ -95,23 +96,21 @@ class Window2D:
         if info["gamma_top"]:
             self._colour_bar(info["gamma_top"])
         self._trace(info)
-        lines = [f"{info['title']}   t = {info['t']:.3f}   {info['state']}", info["parameters"],
-                 f"{info['fps']:.0f} frames/s  {info['steps_per_frame']} steps/frame  {info['rate']:.3f} time units/s",
-                 info["message"]]
-        for k, line in enumerate(filter(None, lines)):  # ti.GUI text has no line breaks (about 1 ms a call)
-            self.gui.text(line, (0.01, 0.99 - 0.04 * k), font_size=15, color=TEXT_RGB)
-        self.gui.text(controls.KEYS_HELP, (0.01, 0.035), font_size=14, color=TEXT_RGB)
+        lines = [f"{info['title']}  t = {info['t']:.3f}  {info['state']}   {info['fps']:.0f} frames/s  "
+                 f"{info['steps_per_frame']} steps/frame  {info['rate']:.3f} time units/s", info["parameters"]]
+        for k, line in enumerate(lines):  # ti.GUI text has no line breaks, and costs ~1.5 ms a call
+            self.gui.text(line, (0.01, 0.99 - 0.045 * k), font_size=15, color=TEXT_RGB)
+        self.gui.text(info["message"] or controls.KEYS_HELP, (0.01, 0.035), font_size=14, color=TEXT_RGB)
 
     def _colour_bar(self, top: float):
         """The colour table as 2 x 256 triangles in one call, with its ends labelled."""
-        n, (x0, y0, w, h) = len(self.bar), (0.30, 0.045, 0.40, 0.022)
+        n, (x0, y0, w, h) = len(self.bar), (0.25, 0.05, 0.45, 0.022)
         xs = x0 + w * np.arange(n + 1) / n
         left, right = np.stack([xs[:-1], np.full(n, y0)], 1), np.stack([xs[1:], np.full(n, y0)], 1)
         up = np.array([0.0, h])
         self.gui.triangles(np.concatenate([left, right]), np.concatenate([right, right + up]),
                            np.concatenate([left + up, left + up]), color=np.concatenate([self.bar, self.bar]))
-        self.gui.text("Gamma 0", (x0 - 0.075, y0 + h), font_size=14, color=TEXT_RGB)
-        self.gui.text(f"{top:.3g}", (x0 + w + 0.005, y0 + h), font_size=14, color=TEXT_RGB)
+        self.gui.text(f"Gamma: 0 ... {top:.3g}", (x0 + w + 0.01, y0 + h), font_size=14, color=TEXT_RGB)
 
     def _trace(self, info: dict):
         x0, y0, w, h = TRACE_AREA
@@ -157,6 +156,7 @@ class Session:
 
     def attach(self, runner):
         self.runner, self.pending, self.paused = runner, 0, False
+        self.counts = {"frames": 0, "steps": 0, "draw_s": 0.0, "first": None, "last": None}
         self.trace.clear()
         self.recorder.out_dir = runner.prep.out
         self.window.attach(runner)
@@ -167,6 +167,7 @@ class Session:
         if self.pending < self.pacer.steps_per_frame:
             return True
         self.pacer.stepped(time.perf_counter() - self.clock, self.pending)
+        self.counts["steps"] += self.pending
         self.pending = 0
         return self.frame("running")
 
@@ -200,10 +201,31 @@ class Session:
                 return False
             self.pacer.drawn(time.perf_counter() - start)
             self.clock = time.perf_counter()
+            if state == "running" and not self.paused:
+                self.count_frame(self.clock - start)
             if not self.paused:
                 return True
             self.pacer.pause()
             time.sleep(1 / controls.TARGET_FPS)
+
+    def count_frame(self, draw_s: float):
+        c = self.counts
+        c["frames"] += 1
+        c["draw_s"] += draw_s
+        if c["first"] is None:  # from the first frame on: compiling the step kernels is not counted
+            c["first"], c["steps"] = (self.clock, self.runner.sim.t), 0
+        c["last"] = (self.clock, self.runner.sim.t)
+
+    def stats(self) -> dict:
+        """For summary.json: frames drawn while running, frames/s and simulated time per wall second between
+        the first and the last of them, steps per frame, and the drawing time per frame (ms)."""
+        c = self.counts
+        if c["first"] is None or c["frames"] < 2:
+            return {"frames": c["frames"]}
+        wall = c["last"][0] - c["first"][0]
+        return {"frames": c["frames"], "frames_per_s": (c["frames"] - 1) / wall,
+                "time_units_per_s": (c["last"][1] - c["first"][1]) / wall,
+                "steps_per_frame": c["steps"] / (c["frames"] - 1), "draw_ms": 1e3 * c["draw_s"] / c["frames"]}
 
     def linger(self, state: str):
         """After a run ended (t_end or a failure): the window stays, paused, until an action."""

@@ -336,6 +336,8 @@ class Runner:
                "status": status, "arch": self.req.arch, "backend": self.backend, "precision": self.req.precision}
         if tm["sessions"] > 1:
             out["sessions"] = tm["sessions"]
+        if self.observer is not None:
+            out["window"] = self.observer.stats()
         if self.live.log:
             out["live_changes"] = [dict(zip(("step", "t", "name", "old", "new"), e)) for e in self.live.log]
         if failure:
