@@ -40,8 +40,10 @@ OPTIONS = {
 def parser(name: str, doc: str, helps: dict | None = None, **defaults) -> argparse.ArgumentParser:
     """The demo's parser: --out renders/NAME, --arch, --quiet, --set, and one option per keyword given
     (dim, res, t_end, frames, max_steps; the value is the default, None for max_steps); helps replaces the
-    help text of an option ({"t-end": "..."})."""
-    p = argparse.ArgumentParser(description=doc.split("\n\n")[0],
+    help text of an option ({"t-end": "..."}). The description is the docstring's first two paragraphs: the
+    title and the lesson ("Question: ... Look at: ..."), shown with their line breaks."""
+    p = argparse.ArgumentParser(description="\n\n".join(doc.strip().split("\n\n")[:2]),
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog=f"Outputs go to renders/{name}/ unless --out says otherwise.")
     for key, default in defaults.items():
         flag = key.replace("_", "-")

@@ -1,5 +1,10 @@
 """Drop breakup at high capillary number: stretching, end bulbs, necking and a thread that tears (2D).
 
+Question: what happens above the critical capillary number, where surface tension can no longer hold the drop
+against the shear? Look at: movie.mp4, the drop drawn into a thread with bulbous ends that necks behind the
+bulbs; fragments.png, n_fragments(t) and the largest fragment's share of the drop volume as the thread tears
+(in 2D at the particle scale, not by the capillary instability of 3D: see below).
+
     python demos/breakup.py --arch cpu
 
 A clean drop (Re = 1, lambda = 1) at Ca = 0.8, well above the critical Ca, in a long box (16R x 4R, x

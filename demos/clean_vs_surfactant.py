@@ -1,5 +1,9 @@
 """The same sheared drop clean and with insoluble surfactant (Adami, Hu & Adams, Figs. 2-3), side by side.
 
+Question: what does surfactant change in a drop sheared at the same capillary number? Look at: movie.mp4 (clean
+left, surfactant right, its interface coloured by Gamma): the surfactant collects at the tips; deformation.png:
+D(t) of both (the laden drop stretches further while it deforms, t < 4) and their inclination.
+
     python demos/clean_vs_surfactant.py --arch cpu
 
 Both runs are the paper's Fig. 2/3 drop (Re = 1, lambda = 1, box 8R x 4R) at Ca = 0.3, one with a clean

@@ -1,10 +1,24 @@
 """A drop in simple shear flow (Adami, Hu & Adams, Figs. 1-3), in 2D by default: the first thing to run.
 
+Question: how far does shear stretch a drop whose interface carries insoluble surfactant, and where does the
+surfactant go? Look at: in movie.mp4 the interface particles coloured by Gamma, swept from the sides of the
+drop to its tips; in diagnostics.png D(t) against the small-deformation theory line (2D: D = Ca) and the
+kernel-averaged Gamma_max(t), the tip concentration, against 1/beta, where the surface tension vanishes.
+
     python demos/shear_drop.py --arch cpu
 
-writes to renders/shear_drop/: frames/*.png, movie.mp4 (and movie.gif with --gif), diagnostics.csv and
-diagnostics.png (D(t) and Gamma_max(t) when the scene reports them, else kinetic energy and maximum speed),
-config.json, summary.json and final.png. Built on the public API: tisph.run.RunRequest and tisph.run.run.
+The default case is Ca = 0.3, Re = 1, Gamma0 = 1, Pe_s = 100, beta = 1/3, alpha_hat = 1.5 alpha0, R/dx = 10,
+t = 4. What it shows: D rises past the first-order theory D = Ca (to about 0.52 by t = 3.5; in this box the
+walls 2R away and Re = 1 alone make a clean drop deform ~1.9x the first-order value, README "The drop in shear
+against theory"), and the tips' kernel-averaged Gamma climbs to 1/beta = 3 (it passes it near t = 3 and again at
+t = 4), while the per-particle Gamma_max in diagnostics.csv jumps to ~11 on band-edge particles with a tiny area
+(not what the tips carry, so diagnostics.png does not plot it). --preset fig2-clean or --set gamma0=0 gives the
+clean drop.
+
+Writes to renders/shear_drop/: frames/*.png, movie.mp4 (and movie.gif with --gif), diagnostics.csv and
+diagnostics.png (D(t) with its theory line and the kernel-averaged Gamma_max(t) with the level 1/beta when the
+scene reports them, else kinetic energy and maximum speed), config.json, summary.json and final.png. Built on
+the public API: tisph.run.RunRequest and tisph.run.run.
 """
 from __future__ import annotations
 
@@ -19,7 +33,8 @@ from tisph.run import EXIT_OK, RunRequest, run
 DEFAULTS = {"dim": 2, "res": 10, "t_end": 4.0, "frames": 40, "out": "renders/shear_drop"}
 # The default case shows the paper's surfactant physics clearly: a strongly sheared drop (Ca = 0.3) with the
 # paper's isotherm (Gamma0 = 1, beta = 1/3, alpha_hat = 1.5 alpha0) and little surface diffusion (Pe_s = 100),
-# so surfactant is swept to the tips (Gamma_max ~ 2) where alpha drops. --preset or --set override it.
+# so surfactant is swept to the tips (kernel-averaged Gamma up to ~3 = 1/beta) where alpha drops. --preset or
+# --set override it.
 SURFACTANT_CASE = {"Ca": "0.3", "gamma0": "1", "Pe_s": "100", "beta": str(1 / 3), "alpha_hat_ratio": "1.5"}
 
 

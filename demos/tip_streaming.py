@@ -1,5 +1,10 @@
 """Tip streaming (Adami, Hu & Adams, Fig. 7): a drop with little surface diffusion (Pe_s = 100, beta = 1/3).
 
+Question: what happens at the tips when surface diffusion cannot spread the surfactant back, so the tips lose
+their surface tension? Look at: movie.mp4, Gamma piling up at the tips, which are drawn out into points;
+surfactant.png, Gamma_max(t) passing 1/beta = 3 and alpha_min(t) falling to 0 (both per particle: spiky; the
+kernel-averaged tip value gamma_max_smooth is in diagnostics.csv).
+
     python demos/tip_streaming.py --arch cpu
 
 The preset fig7-tipstreaming (Ca = 0.4, Re = 1, Gamma0 = 1, Pe_s = 100, beta = 1/3, alpha_hat = 1.5 alpha0)

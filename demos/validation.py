@@ -1,5 +1,10 @@
 """Two checks against exact solutions: Couette start-up and the Laplace pressure jump of a drop at rest.
 
+Question: does the solver get the two basic physics right, viscous momentum transport and surface tension?
+Look at: couette.png and couette.mp4, the simulated velocity profiles on top of the exact Fourier series as the
+flow starts up; laplace.png, the pressure stepping up by alpha/R at the interface r = R; the errors of both in
+validation.json.
+
     python demos/validation.py --arch cpu
 
 1. Couette start-up (scene couette, Re = 1, box 2R x 4R, walls at z = +-2 starting impulsively at +-2): the simulated

@@ -117,6 +117,7 @@ def test_demo_help_and_bad_input():
     for option in ("--dim", "--res", "--t-end", "--preset", "--frames", "--set", "--vtk", "--gif", "--no-render",
                    "--arch"):
         assert option in helped.stdout
+    assert "Question:" in helped.stdout and "Look at:" in helped.stdout and "diagnostics.png" in helped.stdout
     bad = demo("--set", "Ca=-1", "--out", "/nonexistent-never-written", timeout=120)
     assert bad.returncode == 2 and "Ca" in bad.stderr
     unknown = demo("--preset", "no-such-case", timeout=120)  # passed through to the runner, which refuses it
@@ -174,5 +175,6 @@ def test_teaching_demos_help_and_bad_input():
         assert helped.returncode == 0, name
         for option in ("--out", "--arch", "--quiet", "--res", f"renders/{name}"):
             assert option in helped.stdout, (name, option)
+        assert "Question:" in helped.stdout and "Look at:" in helped.stdout, name  # the demo as a lesson
     bad = run_demo("breakup", "--set", "Ca", "--out", "/nonexistent-never-written", timeout=60)
     assert bad.returncode == 2 and "KEY=VALUE" in bad.stderr
