@@ -3,7 +3,8 @@
 One fresh process per configuration (2D / 3D x f32 / f64), each doing:
   1. warm-up (compiles every kernel), then R interleaved rounds of [K full steps | M bare density passes],
      each block timed with ti.sync(); the medians over rounds give ms/step and ms/pass;
-  2. a second process with ti.init(kernel_profiler=True) for the per-kernel (per offloaded task) breakdown.
+  2. a second process with ti.init(kernel_profiler=True) for the per-kernel (per offloaded task) breakdown,
+     with the solver's staged step (a kernel per stage, bitwise the fused step of 1.: tests/test_fused.py).
 The bare density pass is written here, not taken from tisph: for every particle, loop over the cells within
 one support around it in the solver's own sorted cell grid (cell_start; 7^d cells of a third of a support, the
 cells along the last axis as one slot range per period, as the solver's list build does) and sum W over
@@ -97,12 +98,12 @@ def build_solver(cfg, arch, profiler=False):
     overrides = {**overrides, **{k: cfg[k] for k in ("kernel", "h_factor") if k in cfg}}
     if scene_name is None:
         setup = plain_periodic_setup(cfg["res"], cfg["dim"], cfg.get("h_factor", 1.0), cfg.get("kernel", "quintic"))
-        return Solver(setup, derive(setup)), setup
+        return Solver(setup, derive(setup), fused=not profiler), setup
     scene = SCENES[scene_name]
     values = scene.resolve(overrides)
     setup = scene.build(values, cfg["dim"], cfg["res"])
     numerics = derive(setup, values["dt_factor"], values["density_variation"])
-    return Solver(setup, numerics, values["density_error_bound"]), setup
+    return Solver(setup, numerics, values["density_error_bound"], fused=not profiler), setup
 
 
 def bare_density(sim):

@@ -19,6 +19,7 @@ from tisph.scenes.surfactant_params import surfactant_model
 from tisph.solver import Solver
 from tisph.surfactant import LANGMUIR_GUARD, SurfactantModel, SurfactantTerms
 
+# the per-stage launchers; a fused step (Solver._cycle) compiles the passes into one kernel, tests/test_fused.py
 SURFACTANT_KERNELS = ("seed", "hand_over", "concentration", "gradient", "transport", "_limiters", "_update", "_measure")
 RES_2D = 10
 
@@ -355,7 +356,7 @@ def test_uniform_gamma_static_drop(ti_cpu):
     _, _, st = drop_2d(dict(Pe_s=10.0, amplitude=0.0))
     st.surfactant = paper_isotherm(st)
     sim, speed_s = _rest_run(st, 200)
-    assert launched(SurfactantTerms, SURFACTANT_KERNELS) == set(SURFACTANT_KERNELS)
+    assert launched(SurfactantTerms, SURFACTANT_KERNELS) == {"seed", "_measure"}  # the rest: inside Solver._cycle
     snap = sim.snapshot()
     rim = (snap["kind"] == FLUID) & (snap["has_normal"] == 1)
     g, w = snap["gamma"][rim], snap["area"][rim]
@@ -457,22 +458,27 @@ def test_marangoni_direction(ti_cpu):
 # ---- 7. no surfactant kernel in a clean run --------------------------------------------------------
 def test_clean_run_launches_no_surfactant_kernel(ti_cpu):
     """A clean shear_drop (gamma0 = 0): no SurfactantTerms, and none of its kernels was ever compiled (a
-    Taichi kernel compiles on its first launch; ti.init empties the record), while the interface kernels
-    were. The positive side (a surfactant run launches them all) is in test_uniform_gamma_static_drop."""
+    Taichi kernel compiles on its first launch; ti.init empties the record). The fused step launches only
+    Solver._cycle, which has no surfactant object to compile in; the staged step launches the interface
+    kernels and no surfactant one. The positive side is in test_uniform_gamma_static_drop."""
+    from tisph.interface import InterfaceTerms
+
     scene = SCENES["shear_drop"]
     values = scene.resolve(dict(Lx=3.0, Lz=3.0))
     st = scene.build(values, 2, 5)
     assert st.surfactant is None
-    sim = solver(st, values["density_error_bound"])
-    for _ in range(3):
-        sim.step()
-    sim.measure()
-    assert sim.surfactant is None and sim.has_surfactant is False and sim.surface_tension
-    assert "surfactant_mass" not in sim.measure() and "gamma" not in sim.snapshot()
-    assert launched(SurfactantTerms, SURFACTANT_KERNELS) == set()
-    from tisph.interface import InterfaceTerms
-    assert launched(InterfaceTerms, ("colour_gradient", "curvature_and_force")) == {"colour_gradient",
-                                                                                     "curvature_and_force"}
+    for fused in (True, False):
+        ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, log_level=ti.WARN)  # empties the record
+        sim = Solver(st, derive(st), values["density_error_bound"], fused=fused)
+        for _ in range(3):
+            sim.step()
+        sim.measure()
+        assert sim.surfactant is None and sim.has_surfactant is False and sim.surface_tension
+        assert "surfactant_mass" not in sim.measure() and "gamma" not in sim.snapshot()
+        assert launched(SurfactantTerms, SURFACTANT_KERNELS) == set()
+        staged = launched(InterfaceTerms, ("colour_gradient", "curvature_and_force"))
+        assert staged == (set() if fused else {"colour_gradient", "curvature_and_force"})
+        assert launched(Solver, ("_cycle", "_kick")) == ({"_cycle"} if fused else {"_kick"})
 
 
 # ---- 8. mirror symmetry of the transport -----------------------------------------------------------

@@ -46,6 +46,10 @@ class ShearBox:
     def walls(self):
         """Extrapolated pressure, density, volume and no-slip velocity of every dummy particle; the fluid's
         own velocity into v_visc for the others (fluid.py viscous_velocity)."""
+        self.walls_pass()
+
+    @ti.func
+    def walls_pass(self):
         s, nb = self.s, self.s.grid
         for w in range(s.n):
             if s.kind[w] == WALL:

@@ -48,6 +48,10 @@ class FluidTerms:
     def density(self):
         """(P7) and (P3) for fluid particles from the kernel sum the neighbour-list build computed; records
         the largest relative density error."""
+        self.density_pass()
+
+    @ti.func
+    def density_pass(self):
         s = self.s
         s.stats[None].density_error = 0.0
         for i in range(s.n):
@@ -64,6 +68,10 @@ class FluidTerms:
     @ti.kernel
     def forces(self):
         """Pressure (P8) and viscous (P9) accelerations of fluid particles, written to acc."""
+        self.forces_pass()
+
+    @ti.func
+    def forces_pass(self):
         s, nb = self.s, self.s.grid
         for i in range(s.n):
             if s.kind[i] == FLUID:

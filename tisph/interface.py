@@ -48,6 +48,10 @@ class InterfaceTerms:
     def colour_gradient(self):
         """grad c, normal and area of the fluid particles with another phase in reach (the grid's `near`
         list; every other particle has grad c = 0); compacts those with a normal."""
+        self.colour_gradient_pass()
+
+    @ti.func
+    def colour_gradient_pass(self):
         s, nb = self.s, self.s.grid
         self.n_members[None] = 0
         threshold = NORMAL_THRESHOLD / s.numerics.h
@@ -79,6 +83,10 @@ class InterfaceTerms:
     @ti.kernel
     def curvature_and_force(self):
         """Reproducing-divergence curvature and the capillary force (P10) on interface particles."""
+        self.curvature_and_force_pass()
+
+    @ti.func
+    def curvature_and_force_pass(self):
         s, nb = self.s, self.s.grid
         for m in range(self.n_members[None]):
             i = self.members[m]

@@ -159,6 +159,10 @@ class NeighbourGrid:
     # ---- sorting -------------------------------------------------------------------------------
     @ti.kernel
     def _bin(self):
+        self.bin_pass()
+
+    @ti.func
+    def bin_pass(self):
         for c in self.cell_count:
             self.cell_count[c] = 0
         for i in range(self.n):
@@ -200,6 +204,10 @@ class NeighbourGrid:
 
     @ti.kernel
     def _permute(self):
+        self.permute_pass()
+
+    @ti.func
+    def permute_pass(self):
         for i in range(self.n):  # one gather loop and one copy-back loop for all fields (two tasks, not 2 per field)
             src = self.perm[i]
             for f, scratch in ti.static(self.sorted_fields):
@@ -216,6 +224,10 @@ class NeighbourGrid:
     # ---- neighbour lists -----------------------------------------------------------------------
     @ti.kernel
     def _build(self):
+        self.build_pass()
+
+    @ti.func
+    def build_pass(self):
         self.max_count[None] = 0
         self.n_near[None] = 0
         for i in range(self.n):
@@ -306,7 +318,10 @@ class NeighbourGrid:
 
     def build(self):
         self._build()
-        worst = int(self.max_count[None])
+        return self.check_capacity(int(self.max_count[None]))
+
+    def check_capacity(self, worst: int) -> int:
+        """NeighbourOverflow if the largest neighbour count of the last build exceeds the list capacity."""
         if worst > self.capacity:
             raise NeighbourOverflow(
                 f"a particle has {worst} neighbours, above the list capacity {self.capacity}: "

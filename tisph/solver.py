@@ -47,8 +47,10 @@ class NumericalFailure(RuntimeError):
 @ti.data_oriented
 class Solver:
     def __init__(self, setup: Setup, numerics: Numerics, density_error_bound: float = 0.1,
-                 curvature: str = "tangential"):
-        self.setup, self.numerics = setup, numerics
+                 curvature: str = "tangential", fused: bool = True):
+        """fused: each step is one kernel launch (_cycle); False: one launch per stage (for the kernel
+        profiler's per-stage times; the same arithmetic, bitwise: tests/test_fused.py)."""
+        self.setup, self.numerics, self.fused = setup, numerics, fused
         self.dim, self.n = setup.dim, len(setup.x)
         self.real = ti.lang.impl.get_runtime().default_fp
         self.has_walls = "wall" in setup.axes
@@ -143,7 +145,16 @@ class Solver:
 
     # ---- the algorithm -------------------------------------------------------------------------
     def refresh(self):
-        """Everything that follows from positions: cell order, neighbour lists, density, walls, forces."""
+        """Everything that follows from positions: cell order, neighbour lists, density, walls, forces (and
+        the interface and surfactant rates): one launch of _cycle that does not move (dt = 0)."""
+        if self.fused:
+            flags = self._cycle(0.0, 0.0, 0)
+            self.grid.check_capacity(int(flags[4]))
+        else:
+            self.refresh_staged()
+
+    def refresh_staged(self):
+        """refresh() as one kernel launch per stage (each its own profiler entry: benchmarks/throughput.py)."""
         self.grid.sort()
         self.grid.build()
         self.fluid.density()
@@ -164,16 +175,55 @@ class Solver:
            check the state.
         """
         dt = self.next_dt()
-        self._kick_drift(dt)
-        self.refresh()
-        self._kick(dt)
-        if self.surfactant is not None:
-            self.surfactant.advance(dt, self.numerics.surfactant_substeps(dt))
+        substeps = self.numerics.surfactant_substeps(dt) if self.surfactant is not None else 1
+        if self.fused:  # steps 1-5 and the first surfactant sub-step in one launch (_cycle)
+            flags = self._cycle(dt, dt / substeps, 1)
+            self.grid.check_capacity(int(flags[4]))
+            if substeps > 1:
+                self.surfactant.advance(dt, substeps, done=1)
+            self.flags = flags[:4]
+        else:
+            self._kick_drift(dt)
+            self.refresh_staged()
+            self._kick(dt)
+            if self.surfactant is not None:
+                self.surfactant.advance(dt, substeps)
+            self.flags = self._read_flags()
         self.t += dt
         self.steps += 1
-        self.flags = self._read_flags()
         self.check()
         return dt
+
+    @ti.kernel
+    def _cycle(self, dt: float, sub: float, moving: ti.i32) -> ti.types.vector(5, ti.f64):
+        """One step of step()'s docstring in one kernel: the stages' passes in order, each top-level loop a
+        parallel task of its own (the per-stage kernels launched one by one cost ~18 launches a step, as much
+        as the work at a few thousand particles: benchmarks/interactive.py). moving = 0: refresh() (no kick,
+        no drift, the surfactant sub-step of length 0). Returns the flags of _read_flags and the neighbour
+        count for the capacity check."""
+        self.kick_drift_pass(dt, moving)
+        self.grid.bin_pass()
+        self.grid.permute_pass()
+        self.grid.build_pass()
+        self.fluid.density_pass()
+        if ti.static(self.has_walls):
+            self.box.walls_pass()
+        self.fluid.forces_pass()
+        if ti.static(self.surface_tension):
+            self.interface.colour_gradient_pass()
+            if ti.static(self.has_surfactant):
+                self.surfactant.hand_over_pass()
+                self.surfactant.concentration_pass()
+                self.surfactant.gradient_pass()
+                self.surfactant.transport_pass()
+            self.interface.curvature_and_force_pass()
+        self.kick_pass(dt, moving)
+        if ti.static(self.has_surfactant):
+            self.surfactant.limiters_pass(sub)
+            self.surfactant.limited_rate_pass()  # = the plain rate where no limiter acts (factor 1.0 exactly)
+            self.surfactant.update_pass(sub)
+        st = self.stats[None]
+        return ti.Vector([st.v_max_sq, st.bad, st.escaped, st.density_error, self.grid.max_count[None]], ti.f64)
 
     def v_max(self) -> float:
         """The speed that sets the next time step: |v|max of the last step (at the start, at least the walls')."""
@@ -198,25 +248,36 @@ class Solver:
 
     @ti.kernel
     def _kick_drift(self, dt: float):
-        self.stats[None].escaped = 0
+        self.kick_drift_pass(dt, 1)
+
+    @ti.func
+    def kick_drift_pass(self, dt, moving):
+        if moving:
+            self.stats[None].escaped = 0
         for i in range(self.n):
-            if self.kind[i] == FLUID:
-                self.v[i] += 0.5 * dt * self.acc[i]
-            else:
-                self.v[i] = self.box.wall_velocity(self.x[i])
-            self.x[i] += dt * self.v[i]
-            self.box.confine(i)
-            if ti.static(self.has_walls):
-                z = self.x[i][self.dim - 1]
-                if self.kind[i] == FLUID and (z < self.grid.lo[self.dim - 1] or z > self.grid.hi[self.dim - 1]):
-                    self.stats[None].escaped += 1
+            if moving:
+                if self.kind[i] == FLUID:
+                    self.v[i] += 0.5 * dt * self.acc[i]
+                else:
+                    self.v[i] = self.box.wall_velocity(self.x[i])
+                self.x[i] += dt * self.v[i]
+                self.box.confine(i)
+                if ti.static(self.has_walls):
+                    z = self.x[i][self.dim - 1]
+                    if self.kind[i] == FLUID and (z < self.grid.lo[self.dim - 1] or z > self.grid.hi[self.dim - 1]):
+                        self.stats[None].escaped += 1
 
     @ti.kernel
     def _kick(self, dt: float):
-        self.stats[None].v_max_sq = 0.0
-        self.stats[None].bad = 0
+        self.kick_pass(dt, 1)
+
+    @ti.func
+    def kick_pass(self, dt, moving):
+        if moving:
+            self.stats[None].v_max_sq = 0.0
+            self.stats[None].bad = 0
         for i in range(self.n):
-            if self.kind[i] == FLUID:
+            if moving and self.kind[i] == FLUID:
                 self.v[i] += 0.5 * dt * self.acc[i]
                 speed_sq = self.v[i].norm_sqr()
                 if not speed_sq < 1e30:  # NaN or Inf

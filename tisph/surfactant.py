@@ -125,6 +125,10 @@ class SurfactantTerms:
     @ti.kernel
     def hand_over(self):
         """Particles that lost their normal give their m_s to interface neighbours (in proportion W A)."""
+        self.hand_over_pass()
+
+    @ti.func
+    def hand_over_pass(self):
         s, nb, it = self.s, self.s.grid, self.s.interface
         for i in range(s.n):
             self.share[i] = 0.0
@@ -150,6 +154,10 @@ class SurfactantTerms:
     @ti.kernel
     def concentration(self):
         """Gamma = m_s / A and alpha(Gamma) on interface particles."""
+        self.concentration_pass()
+
+    @ti.func
+    def concentration_pass(self):
         it = self.s.interface
         for i in range(self.s.n):
             g = 0.0
@@ -161,6 +169,10 @@ class SurfactantTerms:
     @ti.kernel
     def gradient(self):
         """Corrected grad Gamma over interface neighbours."""
+        self.gradient_pass()
+
+    @ti.func
+    def gradient_pass(self):
         s, nb, it = self.s, self.s.grid, self.s.interface
         for m in range(it.n_members[None]):
             i = it.members[m]
@@ -208,6 +220,10 @@ class SurfactantTerms:
     @ti.kernel
     def transport(self):
         """dm_s/dt of (P11) over interface-interface pairs, and each particle's total outflow."""
+        self.transport_pass()
+
+    @ti.func
+    def transport_pass(self):
         nb, it = self.s.grid, self.s.interface
         for m in range(it.n_members[None]):
             i = it.members[m]
@@ -221,6 +237,10 @@ class SurfactantTerms:
     @ti.kernel
     def _limiters(self, dt: float) -> ti.i32:
         """psi_i = min(1, m_s,i / (dt outflow_i)): the share of its outflow a particle can pay this step."""
+        return self.limiters_pass(dt)
+
+    @ti.func
+    def limiters_pass(self, dt):
         it = self.s.interface
         limited = 0
         for m in range(it.n_members[None]):
@@ -235,6 +255,10 @@ class SurfactantTerms:
     @ti.kernel
     def _limited_rate(self):
         """Each pair flux scaled by its donor's limiter: still antisymmetric, so conservation is exact."""
+        self.limited_rate_pass()
+
+    @ti.func
+    def limited_rate_pass(self):
         nb, it = self.s.grid, self.s.interface
         for m in range(it.n_members[None]):
             i = it.members[m]
@@ -254,12 +278,13 @@ class SurfactantTerms:
             result *= 0.0
         return result
 
-    def advance(self, dt: float, substeps: int = 1):
+    def advance(self, dt: float, substeps: int = 1, done: int = 0):
         """m_s += dt dm_s/dt in `substeps` equal sub-steps, each flux-limited where a particle would pay out
         more than it holds. The geometry (neighbours, normals, areas A_i) stays that of this fluid step; the
-        first sub-step uses the rate refresh() computed, later ones recompute Gamma, grad Gamma and the rate."""
+        first sub-step uses the rate refresh() computed, later ones recompute Gamma, grad Gamma and the rate.
+        done: sub-steps already taken (the solver's fused step takes the first)."""
         sub = dt / substeps
-        for k in range(substeps):
+        for k in range(done, substeps):
             if k > 0:
                 self.rates()
             if self._limiters(sub):
@@ -268,6 +293,10 @@ class SurfactantTerms:
 
     @ti.kernel
     def _update(self, dt: float):
+        self.update_pass(dt)
+
+    @ti.func
+    def update_pass(self, dt):
         it = self.s.interface
         for m in range(it.n_members[None]):
             i = it.members[m]
