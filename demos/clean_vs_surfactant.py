@@ -30,7 +30,8 @@ import _common
 CASE = {"Ca": "0.3", "Re": "1", "viscosity_ratio": "1"}
 SURFACTANT = {"gamma0": "1", "Pe_s": "10", "beta": str(1 / 3), "alpha_hat_ratio": "1.5"}
 RUNS = (("clean", {}), ("surfactant", SURFACTANT))
-PLOT = {"D": "deformation D", "angle_deg": "inclination [deg]", "gamma_max": "Γ_max (surfactant)"}
+PLOT = {"D": "deformation D", "angle_deg": "inclination [deg]",
+        "gamma_max_smooth": "Γ_max (surfactant, kernel-averaged)"}
 
 
 def main(argv=None) -> int:

@@ -2,8 +2,8 @@
 
 Question: what happens at the tips when surface diffusion cannot spread the surfactant back, so the tips lose
 their surface tension? Look at: movie.mp4, Gamma piling up at the tips, which are drawn out into points;
-surfactant.png, Gamma_max(t) passing 1/beta = 3 and alpha_min(t) falling to 0 (both per particle: spiky; the
-kernel-averaged tip value gamma_max_smooth is in diagnostics.csv).
+surfactant.png, the kernel-averaged tip concentration Gamma_max(t) (gamma_max_smooth: without the per-particle
+spikes of the band edge) passing 1/beta = 3, and alpha_min(t) falling to 0.
 
     python demos/tip_streaming.py --arch cpu
 
@@ -33,7 +33,7 @@ from tisph.presets import PRESETS
 
 PRESET = "fig7-tipstreaming"
 SHORTER = {"Lx": "8"}  # over the preset's values (the 18R box)
-PLOT = {"gamma_max": "Γ_max", "alpha_min": "α_min  (α(Γ0) = 1/(Re Ca))", "D": "deformation D"}
+PLOT = {"gamma_max_smooth": "Γ_max (kernel-averaged)", "alpha_min": "α_min  (α(Γ0) = 1/(Re Ca))", "D": "deformation D"}
 
 
 def main(argv=None) -> int:
