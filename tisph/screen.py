@@ -114,11 +114,11 @@ class Screen:
             self.moments[k] = 0.0
         for i in range(s.n):
             if s.kind[i] == FLUID and s.phase[i] == DROP:
-                r = s.x[i]
+                r = ti.cast(s.x[i], ti.f64)  # in f64 also in f32 runs (the sums are f64)
                 r[0] -= cx
                 r[last] -= cz
                 r = nb.wrap_delta(r)  # the x-z offset from the centroid, minimum image
-                v, rx, rz = ti.cast(s.vol[i], ti.f64), ti.cast(r[0], ti.f64), ti.cast(r[last], ti.f64)
+                v, rx, rz = ti.cast(s.vol[i], ti.f64), r[0], r[last]
                 self.moments[0] += v
                 self.moments[1] += v * rx
                 self.moments[2] += v * rz

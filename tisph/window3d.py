@@ -36,7 +36,7 @@ from .model import DROP
 from .params import InputError
 from .screen import HIDDEN, Screen, colour_table
 
-SIZE = (960, 600)  # window pixels, as the 2D window
+SIZE = (960, 600)  # window pixels (the panels need more room than the 2D window's 800 x 520)
 BACKGROUND = (1.0, 1.0, 1.0)
 BOX_RGB = (0.55, 0.55, 0.55)
 D_RGB, GAMMA_RGB, FRAME_RGB = (0.9, 0.35, 0.25), (0.25, 0.55, 0.85), (0.5, 0.5, 0.5)
