@@ -8,9 +8,7 @@
 """
 from __future__ import annotations
 
-from .live import LiveParameters
-from .run import RunRequest, prepare
-from .solver import Solver, init_taichi
+from .run import RunRequest, make_solver, prepare
 
 
 class Simulation:
@@ -18,10 +16,8 @@ class Simulation:
                  arch: str = "cpu", precision: str | None = None, **params):
         req = RunRequest(scene=scene, preset=preset, dim=dim, res=res, arch=arch, precision=precision,
                          overrides={k: str(v) for k, v in params.items()}, out=".")
-        self.prep = prep = prepare(req)
-        init_taichi(arch, req.precision)  # as prepare() resolved it
-        self.solver = Solver(prep.setup, prep.numerics, prep.values["density_error_bound"], prep.values["curvature"])
-        self.live = LiveParameters(prep.scene, prep.values, req.dim, req.res, self.solver)
+        self.prep = prepare(req)
+        self.backend, self.solver, self.live = make_solver(self.prep)
 
     @property
     def t(self) -> float:

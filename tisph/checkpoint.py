@@ -27,7 +27,6 @@ from .params import InputError
 
 NAME = "checkpoint.npz"
 VERSION = 1
-RESUME_OPTIONS = ("t_end", "max_steps", "checkpoint_every", "checkpoint_seconds", "quiet")
 
 
 def save(path: Path, solver_state: dict, good: dict, runner: dict):

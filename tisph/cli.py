@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .options import RESUMABLE
 from .params import InputError, parse_assignments
 from .presets import presets_table
 from .scenes import SCENES
@@ -50,20 +51,15 @@ def add_run_arguments(p: argparse.ArgumentParser):
                    help="continue the run saved in DIR (its settings; a new --t-end allowed), writing on into DIR")
 
 
-RESUME_FIXED = (("scene", "SCENE"), ("preset", "--preset"), ("set", "--set"), ("dim", "--dim"), ("res", "--res"),
-                ("arch", "--arch"), ("precision", "--precision"), ("out", "--out"),
-                ("output_interval", "--output-interval"), ("no_render", "--no-render"), ("frames", "--frames"),
-                ("vtk", "--vtk"), ("gif", "--gif"), ("live", "--live"), ("gui", "--gui"),
-                ("gui_frames", "--gui-frames"), ("arrows", "--arrows"))
-
-
-def check_resume_arguments(args):
-    """--resume continues with the saved structural settings: none of them may be given again."""
-    for attr, flag in RESUME_FIXED:
-        if getattr(args, attr):
-            raise InputError(f"--resume {args.resume}: {flag} cannot be given, the run continues with its saved "
-                             "settings (allowed: --t-end, --max-steps, --checkpoint-every, --checkpoint-seconds, "
-                             "--quiet)")
+def check_resume_arguments(args, parser: argparse.ArgumentParser):
+    """--resume continues with the saved settings: no run option but options.RESUMABLE may be given again."""
+    for action in parser._actions:
+        dest = action.dest
+        if dest in (*RESUMABLE, "resume", "help") or not getattr(args, dest, None):
+            continue
+        flag = action.option_strings[0] if action.option_strings else dest.upper()
+        raise InputError(f"--resume {args.resume}: {flag} cannot be given, the run continues with its saved "
+                         f"settings (allowed: {', '.join('--' + k.replace('_', '-') for k in RESUMABLE)})")
 
 
 def scenes_table() -> str:
@@ -139,7 +135,7 @@ def main(argv=None) -> int:
     try:
         overrides = parse_assignments(args.set)
         if args.resume:
-            check_resume_arguments(args)
+            check_resume_arguments(args, run_p)
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -286,7 +286,7 @@ def interactive(req, execute) -> tuple[int, dict | None]:
 
     original, session, base, result = replace(req), None, None, (0, None)
     while True:
-        prep = prepare(replace(req, overrides=dict(req.overrides)))
+        prep = prepare(req)
         base = base or prep.out
         if session is None:
             session = Session(open_window(prep.request.dim), prep.out, req.gui_frames)

@@ -111,9 +111,3 @@ class InterfaceTerms:
             if ti.static(s.has_surfactant):
                 force = s.surfactant.alpha[i] * kappa * n_i - s.surfactant.grad_s_alpha(i)
             s.acc[i] -= force * self.area[i] / s.mass[ph]  # (P10)
-
-    def apply(self):
-        self.colour_gradient()
-        if self.s.surfactant is not None:
-            self.s.surfactant.refresh()
-        self.curvature_and_force()

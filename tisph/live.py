@@ -12,9 +12,8 @@ import tomllib
 from pathlib import Path
 
 from .numerics import derive
+from .options import STRUCTURAL
 from .params import InputError
-
-STRUCTURAL = ("dim", "res", "arch", "precision", "scene", "preset")
 
 
 def live_names(scene) -> list:

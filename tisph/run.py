@@ -15,7 +15,7 @@ import json
 import platform
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from . import checkpoint, rundir
@@ -24,6 +24,7 @@ from .memory import check_memory
 from .movie import FrameWriter, render_final
 from .neighbors import DomainError, NeighbourOverflow
 from .numerics import derive
+from .options import RESUMABLE, SAVED
 from .params import InputError, parse_res
 from .presets import apply_preset
 from .progress import advance, time_bar
@@ -74,8 +75,9 @@ class Prepared:
 
 
 def resume_request(req):
-    """The RunRequest of the run saved in req.resume (structural settings from its config.json), with the
-    options a resume may change (RESUME_OPTIONS) taken from req; and the loaded checkpoint."""
+    """The RunRequest of the run saved in req.resume (structural settings from its config.json, the saved
+    options.SAVED from its "options"), with the options a resume may change (options.RESUMABLE) taken from
+    req; and the loaded checkpoint."""
     folder = Path(req.resume)
     try:
         config = json.loads((folder / "config.json").read_text())
@@ -86,18 +88,19 @@ def resume_request(req):
         raise InputError(f"--resume {folder}: config.json is unreadable ({type(err).__name__})") from None
     loaded = checkpoint.load(folder / checkpoint.NAME)
     saved = config.get("options", {})
+    options = {k: saved[k] for k in SAVED if k in saved}
+    options |= {k: getattr(req, k) for k in SAVED if k in RESUMABLE and getattr(req, k)}  # given again: replaced
     new = RunRequest(scene=scene, dim=dim, res=res, t_end=req.t_end or config["t_end"], overrides=params,
                      arch=config["arch"], precision=config["precision"], max_steps=req.max_steps, out=str(folder),
-                     output_interval=config["output_interval"], quiet=req.quiet,
-                     checkpoint_every=req.checkpoint_every or saved.get("checkpoint_every"),
-                     checkpoint_seconds=req.checkpoint_seconds or saved.get("checkpoint_seconds"),
-                     **{k: saved[k] for k in ("render", "frames", "vtk", "gif", "arrows", "live") if k in saved})
+                     output_interval=config["output_interval"], quiet=req.quiet, **options)
     new.resume, new.frame_interval = str(folder), loaded[2].get("frame_interval")
     return new, loaded
 
 
-def prepare(req: RunRequest) -> Prepared:
-    """Check and resolve a request without touching the disk; raises InputError on bad input."""
+def prepare(request: RunRequest) -> Prepared:
+    """Check and resolve a request without touching the disk; raises InputError on bad input. The request is
+    not changed: Prepared.request is the resolved copy (preset applied, defaults filled in)."""
+    req = replace(request, overrides=dict(request.overrides))
     if req.preset is not None:
         req.scene, req.overrides, req.t_end = apply_preset(req.preset, req.scene, req.overrides, req.t_end,
                                                            req.dim)
@@ -166,8 +169,7 @@ def config_record(prep: Prepared) -> dict:
         "derived": {**prep.numerics.as_dict(), "n_fluid": st.n_fluid, "n_wall": st.n_wall, "u_wall": st.u_wall,
                     "alpha": st.alpha, "phases": [asdict(p) for p in st.phases], "axes": st.axes,
                     "box_lo": st.box_lo, "box_hi": st.box_hi},
-        "options": {k: getattr(req, k) for k in ("render", "frames", "vtk", "gif", "arrows", "live",
-                                                 "checkpoint_every", "checkpoint_seconds")},
+        "options": {k: getattr(req, k) for k in SAVED},
         "command": " ".join(sys.argv), "python": platform.python_version(),
     }
 
@@ -180,6 +182,15 @@ def describe(prep: Prepared) -> str:
             + (f", surfactant sub-step {n.dt_surfactant:.3g}" if n.dt_surfactant < float("inf") else ""))
 
 
+def make_solver(prep: Prepared) -> tuple[str, Solver, LiveParameters]:
+    """A fresh Taichi runtime on the prepared backend, the solver of the set-up and its live parameters;
+    (the backend Taichi started, solver, live parameters). Shared by Runner and api.Simulation."""
+    req = prep.request
+    backend = init_taichi(req.arch, req.precision)
+    sim = Solver(prep.setup, prep.numerics, prep.values["density_error_bound"], prep.values["curvature"])
+    return backend, sim, LiveParameters(prep.scene, prep.values, req.dim, req.res, sim)
+
+
 class Runner:
     """Steps a prepared scene to t_end, writing diagnostics at every output interval (and checkpoints)."""
 
@@ -188,7 +199,8 @@ class Runner:
         status 'closed'."""
         self.prep, self.req, self.resumed, self.observer = prep, prep.request, resumed, observer
         self.csv = rundir.DiagnosticsCSV(prep.out / "diagnostics.csv")
-        self.history, self.last_good, self.sim, self.backend = [], None, None, None
+        self.history, self.last_good, self.sim, self.backend, self.live = [], None, None, None, None
+        self.t_start, self.compiled = None, False  # wall clock at the start; the first step (compiling) done
         self.frames = FrameWriter.for_run(prep)
         self.schedule = checkpoint.Schedule(self.req.checkpoint_every, self.req.checkpoint_seconds)
         self.next_out, self.dt = self.req.output_interval, 0.0
@@ -208,10 +220,8 @@ class Runner:
         return row
 
     def start(self):
-        req, prep = self.req, self.prep
-        self.backend = init_taichi(req.arch, req.precision)
-        self.sim = Solver(prep.setup, prep.numerics, prep.values["density_error_bound"], prep.values["curvature"])
-        self.live = LiveParameters(prep.scene, prep.values, req.dim, req.res, self.sim)
+        prep = self.prep
+        self.backend, self.sim, self.live = make_solver(prep)
         if self.observer is not None:
             self.observer.attach(self)
         if self.resumed:
@@ -260,7 +270,7 @@ class Runner:
             self.poll_live()
         if self.observer is not None and not self.observer(self):
             return False
-        if not hasattr(self, "compiled"):  # the first step of a session compiles the stepping kernels
+        if not self.compiled:  # the first step of a session compiles the stepping kernels
             self.compiled = True
             self.timing["compile_s"] += time.perf_counter() - self.t_start
         else:

@@ -162,7 +162,11 @@ class Solver:
             self.box.walls()
         self.fluid.forces()
         if self.surface_tension:
-            self.interface.apply()
+            self.interface.colour_gradient()
+            if self.surfactant is not None:
+                self.surfactant.hand_over()
+                self.surfactant.rates()  # Gamma, alpha, grad Gamma, dm_s/dt
+            self.interface.curvature_and_force()
 
     def step(self):
         """One velocity-Verlet step:

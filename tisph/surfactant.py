@@ -350,11 +350,6 @@ class SurfactantTerms:
         out["gamma_mean"] = out["surfactant_mass"] / out["interface_area"] if out["interface_area"] > 0 else 0.0
         return out
 
-    def refresh(self):
-        """After the colour gradient: hand over, then the rates."""
-        self.hand_over()
-        self.rates()
-
     def rates(self):
         """Gamma and alpha, grad Gamma and the transport rate (P11) from the current m_s."""
         self.concentration()
