@@ -1,13 +1,14 @@
-"""Numerical failure: NaN detection in Solver.step, and the runner's exit code 3 with state_last_good.npz."""
+"""Numerical failure: every check of Solver.check on constructed bad states (speed, non-finite, wall, density,
+negative surfactant), NaN detection in Solver.step, and the runner's exit code 3 with state_last_good.npz."""
 import json
 
 import numpy as np
 import pytest
 
 import tisph.run
-from builders import make_solver, two_phase_box
+from builders import couette_solver, make_solver, two_phase_box
 from tisph.model import FLUID
-from tisph.solver import NumericalFailure, Solver
+from tisph.solver import GAMMA_CHECK_EVERY, NumericalFailure, Solver
 
 
 def test_nan_velocity_raises(ti_cpu):
@@ -53,3 +54,67 @@ def test_runner_exit_3_keeps_last_good_state(tmp_path, monkeypatch):
     state = np.load(out / "state_last_good.npz")
     assert np.isfinite(state["v"]).all() and np.isfinite(state["x"]).all()
     assert 0 < int(state["step"]) < 5 and state["x"].shape == (200 + 60, 2)
+
+
+# ---- failure checks on constructed bad states -----------------------------------------------------------
+def fluid_index(sim, key):
+    """Memory index of the fluid particle maximising key(x)."""
+    x, fluid = sim.x.to_numpy(), sim.kind.to_numpy() == FLUID
+    return int(np.flatnonzero(fluid)[np.argmax(key(x[fluid]))])
+
+
+def set_row(field, i, value):
+    data = field.to_numpy()
+    data[i] = value
+    field.from_numpy(data)
+
+
+def test_speed_check_names_check_step_and_time(ti_cpu):
+    sim = make_solver(two_phase_box(2))
+    sim.step()
+    c = sim.speed_limit()
+    assert c == pytest.approx(min(sim.numerics.sound_speed)) and c >= 9.9 * sim.setup.velocity_scale
+    set_row(sim.v, 5, [2.0 * c, 0.0])
+    with pytest.raises(NumericalFailure, match=r"^speed check: .* at step 2, t = "):
+        sim.step()
+
+
+def test_infinite_velocity_is_non_finite(ti_cpu):
+    sim = make_solver(two_phase_box(2))
+    set_row(sim.v, 3, [np.inf, 0.0])
+    with pytest.raises(NumericalFailure, match=r"^non-finite check: .* at step 1"):
+        sim.step()
+
+
+def test_wall_check_catches_a_particle_in_the_wall(ti_cpu):
+    _, sim = couette_solver(2, Lz=2.0)
+    i = fluid_index(sim, lambda x: x[:, -1])
+    x = sim.x.to_numpy()[i]
+    set_row(sim.x, i, [x[0], sim.setup.box_hi[-1] + 0.5 * sim.setup.dx])
+    with pytest.raises(NumericalFailure, match=r"^wall check: 1 fluid particles passed through a wall at step 1"):
+        sim.step()
+
+
+def test_density_check_names_the_bound(ti_cpu):
+    setup = two_phase_box(2)
+    setup.x[:, 0] = 0.5 + 0.8 * (setup.x[:, 0] - 0.5)
+    with pytest.raises(NumericalFailure, match=r"^density check: .* exceeds the bound 0.1 at step 1"):
+        make_solver(setup).step()
+
+
+def test_negative_surfactant_is_caught(ti_cpu):
+    from tisph.numerics import derive
+    from tisph.scenes import SCENES
+    from tisph.solver import Solver
+
+    scene = SCENES["surfactant_diffusion"]
+    values = scene.resolve({"amplitude": "0"})
+    setup = scene.build(values, 2, 10)
+    sim = Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]), 0.1)
+    for _ in range(GAMMA_CHECK_EVERY - 1):
+        sim.step()  # a healthy state passes the check
+    mass = sim.surfactant.mass.to_numpy()
+    i = int(np.argmax(mass))
+    set_row(sim.surfactant.mass, i, -20.0 * mass[i])
+    with pytest.raises(NumericalFailure, match=rf"^surfactant check: negative .* at step {GAMMA_CHECK_EVERY}"):
+        sim.step()

@@ -2,9 +2,12 @@
 and shows in diagnostics.csv; an invalid edit is rejected, logged, and the run goes on unchanged."""
 import csv
 
+import numpy as np
 import pytest
 
+from builders import couette_solver
 from tisph import run as runner
+from tisph.params import InputError
 from tisph.run import LIVE_POLL_STEPS, RunRequest
 
 EDIT_AT = 20
@@ -48,3 +51,15 @@ def test_invalid_live_edit_is_rejected_and_the_run_goes_on(tmp_path, monkeypatch
     assert int(rows[-1]["step"]) == EDIT_AT + 2 * LIVE_POLL_STEPS  # the run went on to the end
     assert all(float(r["Ca"]) == 0.2 for r in rows)
     assert [c["name"] for c in summary["live_changes"]] == ["rejected"]
+
+
+def test_rejected_live_edit_changes_nothing(ti_cpu):
+    from tisph.live import LiveParameters
+
+    scene, sim = couette_solver(2, Lz=2.0)
+    live = LiveParameters(scene, scene.resolve({"Lz": 2.0}), 2, 10, sim)
+    eta = sim.eta.to_numpy().copy()
+    for bad in ({"Re": -1}, {"Re": "fast"}, {"Lz": 3}, {"viscosity": 1}):
+        with pytest.raises(InputError):
+            live.set(**bad)
+    assert live.values["Re"] == 1.0 and np.array_equal(sim.eta.to_numpy(), eta) and not live.log

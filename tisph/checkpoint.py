@@ -2,8 +2,8 @@
 
 - Solver.state() (particle arrays in memory order, t, steps, the last |v|max), prefixed `solver.`;
 - the last good snapshot (for state_last_good.npz and final.png), prefixed `good.`;
-- the runner's state as JSON in `runner`: next output time, last dt, diagnostics history (the rows of
-  diagnostics.csv up to the checkpoint), live values and log, frame counter and interval, timings.
+- the runner's state (RunnerState) as JSON in `runner`: next output time, last dt, diagnostics history (the
+  rows of diagnostics.csv up to the checkpoint), live values and log, frame counter and interval, timings.
 
 Written atomically (rundir.atomic_write: temporary file, then rename), so a run killed at any moment leaves the
 previous checkpoint intact. `--resume DIR` reads DIR/config.json for the structural settings (scene, dim, res,
@@ -18,6 +18,7 @@ import json
 import signal
 import time
 import zipfile
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -29,16 +30,44 @@ NAME = "checkpoint.npz"
 VERSION = 1
 
 
-def save(path: Path, solver_state: dict, good: dict, runner: dict):
+@dataclass
+class RunnerState:
+    """What run.Runner needs beyond the solver's fields to continue a run as if it had not stopped."""
+
+    next_out: float  # time of the next diagnostics row
+    dt: float  # the last step's
+    history: list  # the diagnostics rows so far (dicts)
+    timing: dict  # wall, compile and step seconds, timed steps, sessions
+    live_values: dict
+    live_log: list  # (step, t, name, old, new)
+    frames: dict | None  # FrameWriter.state()
+    frame_interval: float | None
+
+    def to_json(self) -> str:
+        return json.dumps({"version": VERSION, **asdict(self)})
+
+    @classmethod
+    def from_json(cls, text: str) -> RunnerState:
+        """Raises ValueError for another format version or a missing entry (json errors are ValueErrors)."""
+        data = json.loads(text)
+        if data.get("version") != VERSION:
+            raise ValueError(f"format version {data.get('version')}, expected {VERSION}")
+        missing = [f.name for f in fields(cls) if f.name not in data]
+        if missing:
+            raise ValueError(f"no runner entry '{missing[0]}'")
+        return cls(**{f.name: data[f.name] for f in fields(cls)})
+
+
+def save(path: Path, solver_state: dict, good: dict, runner: RunnerState):
     arrays = {f"solver.{k}": np.asarray(v) for k, v in solver_state.items()}
     arrays |= {f"good.{k}": np.asarray(v) for k, v in good.items()}
-    arrays["runner"] = np.array(json.dumps({"version": VERSION, **runner}))
+    arrays["runner"] = np.array(runner.to_json())
     buf = io.BytesIO()
     np.savez(buf, **arrays)  # uncompressed: a checkpoint is written often and must be quick
     rundir.atomic_write(path, buf.getvalue())
 
 
-def load(path: Path) -> tuple[dict, dict, dict]:
+def load(path: Path) -> tuple[dict, dict, RunnerState]:
     """(solver state, good snapshot, runner state); InputError naming the file if it is missing or corrupt."""
     path = Path(path)
     if not path.is_file():
@@ -46,13 +75,14 @@ def load(path: Path) -> tuple[dict, dict, dict]:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}  # reads (and CRC-checks) every member now
-        runner = json.loads(str(arrays.pop("runner")))
+        runner_text = str(arrays.pop("runner"))
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
         raise InputError(f"--resume {path.parent}: {path.name} is corrupt ({type(err).__name__}: "
                          f"{str(err).splitlines()[0] if str(err) else 'unreadable'})") from None
-    if runner.get("version") != VERSION:
-        raise InputError(f"--resume {path.parent}: {path.name} has format version {runner.get('version')}, "
-                         f"expected {VERSION}")
+    try:
+        runner = RunnerState.from_json(runner_text)
+    except ValueError as err:
+        raise InputError(f"--resume {path.parent}: {path.name} has an unusable runner state ({err})") from None
     solver = {k[7:]: v for k, v in arrays.items() if k.startswith("solver.")}
     good = {k[5:]: v for k, v in arrays.items() if k.startswith("good.")}
     for key in ("x", "v", "t", "steps"):

@@ -93,7 +93,7 @@ def resume_request(req):
     new = RunRequest(scene=scene, dim=dim, res=res, t_end=req.t_end or config["t_end"], overrides=params,
                      arch=config["arch"], precision=config["precision"], max_steps=req.max_steps, out=str(folder),
                      output_interval=config["output_interval"], quiet=req.quiet, **options)
-    new.resume, new.frame_interval = str(folder), loaded[2].get("frame_interval")
+    new.resume, new.frame_interval = str(folder), loaded[2].frame_interval
     return new, loaded
 
 
@@ -286,26 +286,25 @@ class Runner:
 
     def save_checkpoint(self):
         timing = {**self.timing, "wall_s": self.timing["wall_s"] + time.perf_counter() - self.t_start}
-        runner = {"next_out": self.next_out, "dt": self.dt, "history": self.history, "timing": timing,
-                  "live_values": self.live.values, "live_log": self.live.log,
-                  "frames": self.frames.state() if self.frames else None,
-                  "frame_interval": self.frames.interval if self.frames else None}
+        runner = checkpoint.RunnerState(self.next_out, self.dt, self.history, timing, self.live.values,
+                                        self.live.log, self.frames.state() if self.frames else None,
+                                        self.frames.interval if self.frames else None)
         checkpoint.save(self.prep.out / checkpoint.NAME, self.sim.state(), self.last_good, runner)
         self.schedule.done()
 
-    def restore(self, solver_state: dict, good: dict, runner: dict):
+    def restore(self, solver_state: dict, good: dict, runner: checkpoint.RunnerState):
         """Continue from a checkpoint: solver state, live values, diagnostics rows, frames, timings."""
         self.sim.load_state(solver_state)
-        changed = {k: v for k, v in runner["live_values"].items() if v != self.live.values.get(k)}
+        changed = {k: v for k, v in runner.live_values.items() if v != self.live.values.get(k)}
         if changed:
             self.live.set(**changed)
-        self.live.log = [tuple(e) for e in runner["live_log"]]
-        self.history, self.last_good = runner["history"], good
+        self.live.log = [tuple(e) for e in runner.live_log]
+        self.history, self.last_good = runner.history, good
         self.csv.restore(self.history)  # drops rows written after the checkpoint
-        self.next_out, self.dt = runner["next_out"], runner["dt"]
-        if self.frames and runner["frames"]:
-            self.frames.restore(runner["frames"])
-        self.timing = {**runner["timing"], "sessions": runner["timing"]["sessions"] + 1}
+        self.next_out, self.dt = runner.next_out, runner.dt
+        if self.frames and runner.frames:
+            self.frames.restore(runner.frames)
+        self.timing = {**runner.timing, "sessions": runner.timing["sessions"] + 1}
 
     def poll_live(self):
         """Apply an edited live file; a bad edit is reported and the run goes on unchanged."""
