@@ -5,7 +5,9 @@ box, Gamma0 = 1, Pe_s = 10) for a fixed number of frames under a virtual display
 set), with the Session's own pacing (steps per frame chosen to hold 30 frames/s); the numbers are the window's
 statistics in summary.json (from the first frame on, so compiling is not counted). Beside each, the same case
 without a window for a fixed number of steps: steps/s and time units/s of the bare solver, the most a window
-could show. Targets (issue: teaching window): >= 30 frames/s with >= 0.5 time units/s at R/dx = 10 on 2 cores.
+could show; and in this process the cost of a step of the fused solver (one kernel launch a step, the default)
+against the staged one (a launch per stage, Solver(fused=False)), the per-step overhead at small N. Targets
+(issue: teaching window): >= 30 frames/s with >= 0.5 time units/s at R/dx = 10 on 2 cores.
 Writes benchmarks/results/interactive.json (with the commit, the load average before each run) and .png.
 
     python benchmarks/interactive.py [--res 8,10,15] [--frames 300] [--steps 600]
@@ -44,6 +46,28 @@ def tisph(args, display: bool) -> dict:
         return json.loads((Path(tmp) / "summary.json").read_text())
 
 
+def step_costs(res: float, steps: int) -> dict:
+    """ms per step of the staged and the fused solver on the same case (10 warm-up steps each, then `steps`)."""
+    import time
+
+    from tisph.run import RunRequest, prepare
+    from tisph.solver import Solver, init_taichi
+
+    prep = prepare(RunRequest(preset="fig2-surfactant", res=res, out="unused"))
+    costs = {}
+    for fused in (False, True):
+        init_taichi("cpu", "f64")
+        sim = Solver(prep.setup, prep.numerics, prep.values["density_error_bound"], prep.values["curvature"],
+                     fused=fused)
+        for _ in range(10):
+            sim.step()
+        start = time.perf_counter()
+        for _ in range(steps):
+            sim.step()
+        costs["fused_ms_per_step" if fused else "staged_ms_per_step"] = 1e3 * (time.perf_counter() - start) / steps
+    return costs
+
+
 def measure(res: float, frames: int, steps: int) -> dict:
     load = os.getloadavg()[0]
     window = tisph([*CASE, "--res", f"{res:g}", "--gui", "--gui-frames", str(frames)], display=True)
@@ -52,10 +76,11 @@ def measure(res: float, frames: int, steps: int) -> dict:
     dt = bare["t"] / bare["steps"]
     row = {"res": res, "n_fluid": window["n_fluid"], "n_wall": window["n_wall"], "load_before": load,
            **window["window"], "bare_steps_per_s": 1.0 / step_s, "bare_time_units_per_s": dt / step_s,
-           "bare_particle_steps_per_s": bare["particle_steps_per_s"], "dt": dt}
+           "bare_particle_steps_per_s": bare["particle_steps_per_s"], "dt": dt, **step_costs(res, steps)}
     print(f"R/dx {res:g}: {row['frames_per_s']:.1f} frames/s, {row['steps_per_frame']:.1f} steps/frame, "
           f"{row['time_units_per_s']:.3f} time units/s (no window {row['bare_time_units_per_s']:.3f}, "
-          f"{row['bare_steps_per_s']:.0f} steps/s), drawing {row['draw_ms']:.1f} ms/frame; load {load:.2f}",
+          f"{row['bare_steps_per_s']:.0f} steps/s), drawing {row['draw_ms']:.1f} ms/frame; a step "
+          f"{row['staged_ms_per_step']:.2f} ms staged, {row['fused_ms_per_step']:.2f} ms fused; load {load:.2f}",
           flush=True)
     return row
 
