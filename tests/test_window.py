@@ -87,6 +87,16 @@ def test_session_sliders_recording_and_screenshot(tmp_path, monkeypatch):
     assert window_stats["frames"] == 10 and window_stats["frames_per_s"] > 0 and window_stats["steps_per_frame"] >= 1
 
 
+def test_beta_slider_carries_alpha_hat_and_keeps_the_tension(tmp_path, monkeypatch):
+    (code, summary), window = session_run(tmp_path, monkeypatch, {2: {"beta": 0.5}, 4: "quit"})
+    assert code == 0
+    changes = {e["name"]: e["new"] for e in summary["live_changes"]}
+    assert changes == {"beta": 0.5, "alpha_hat_ratio": pytest.approx(2.0)}  # 1/(1 - beta Gamma0), Gamma0 = 1
+    assert not any(d["message"] for d in window.drawn)  # accepted, no rejection shown
+    assert controls.gamma_top({"gamma0": 1.0, "beta": 0.5}) == window.drawn[-1]["gamma_top"] == pytest.approx(2.0)
+    assert "alpha_hat_ratio" not in [p.name for p in controls.slider_params(window.live.scene)]
+
+
 def test_session_restart_and_preset_switch(tmp_path, monkeypatch):
     script = {2: {"Ca": 0.3}, 4: "r", 7: "1", 9: "quit"}
     (code, summary), window = session_run(tmp_path, monkeypatch, script)

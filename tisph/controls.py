@@ -31,6 +31,26 @@ def gamma_top(values: dict) -> float | None:
     return min(1.0 / beta if beta > 0 else np.inf, GAMMA_TOP_MAX * gamma0)
 
 
+NO_SLIDER = ("alpha_hat_ratio", "D_n_ratio")  # follows beta (linked); a numerical smoothing knob
+
+
+def slider_params(scene) -> list:
+    """The live parameters a window offers as sliders (all but NO_SLIDER)."""
+    return [p for p in scene.params.params if p.live and p.name not in NO_SLIDER]
+
+
+def linked(changes: dict, values: dict) -> dict:
+    """The full change a slider move makes. With the linear isotherm, beta carries alpha_hat_ratio =
+    1/(1 - beta Gamma0) with it (P14), so the drop keeps its tension alpha(Gamma0) = alpha0 and its Ca: the
+    paper's "same initial reference conditions" (README, Breakup regimes); beta Gamma0 >= 1 is left for
+    LiveParameters.set to refuse. A beta moved alone would be refused as inconsistent."""
+    out = dict(changes)
+    g0 = values.get("gamma0", 0.0)
+    if "beta" in out and g0 and values.get("isotherm", "linear") == "linear" and out["beta"] * g0 < 1:
+        out["alpha_hat_ratio"] = 1.0 / (1.0 - out["beta"] * g0)
+    return out
+
+
 def slider_range(param, value: float) -> tuple[float, float]:
     """(lo, hi) of a live parameter's slider: its declared range, cut to 5x the starting value."""
     lo = param.lo or 0.0
