@@ -17,7 +17,6 @@ KEYS_HELP = "SPACE pause  r reset  s screenshot  m record  1 clean  2 Pe_s=10  3
 TARGET_FPS = 30.0  # what a class watches smoothly (issue: >= 30 frames/s)
 GAMMA_TOP_MAX = 4.0  # times Gamma0: the colour range stops here when 1/beta is further away
 TRACE_LENGTH = 400  # samples in the live D(t) trace (one per frame)
-MOVIE_FPS = 30
 
 
 def gamma_top(values: dict) -> float | None:
@@ -44,10 +43,14 @@ def linked(changes: dict, values: dict) -> dict:
     1/(1 - beta Gamma0) with it (P14), so the drop keeps its tension alpha(Gamma0) = alpha0 and its Ca: the
     paper's "same initial reference conditions" (README, Breakup regimes); beta Gamma0 >= 1 is left for
     LiveParameters.set to refuse. A beta moved alone would be refused as inconsistent."""
+    from .scenes.surfactant_params import linear_alpha_hat_ratio
+
     out = dict(changes)
     g0 = values.get("gamma0", 0.0)
-    if "beta" in out and g0 and values.get("isotherm", "linear") == "linear" and out["beta"] * g0 < 1:
-        out["alpha_hat_ratio"] = 1.0 / (1.0 - out["beta"] * g0)
+    if "beta" in out and g0 and values.get("isotherm", "linear") == "linear":
+        ratio = linear_alpha_hat_ratio(out["beta"], g0)
+        if ratio < np.inf:
+            out["alpha_hat_ratio"] = ratio
     return out
 
 
@@ -126,7 +129,8 @@ class Recorder:
 
             self.count += 1
             self.path = self.out_dir / f"recording_{self.count:03d}.mp4"
-            self.writer, self.frames = open_mp4(self.path, fps=MOVIE_FPS), 0
+            # played back at the pace it was watched
+            self.writer, self.frames = open_mp4(self.path, fps=int(TARGET_FPS)), 0
             return f"recording {self.path.name}"
         return f"saved {self.close()}"
 

@@ -20,7 +20,7 @@ import taichi as ti
 
 from . import controls
 from .params import InputError
-from .screen import Screen, colour_table, pack_rgb
+from .screen import Screen
 
 SIZE = (800, 520)  # window pixels (showing costs in proportion: ~10 ms a frame at this size under Xvfb)
 BOX_AREA = (0.01, 0.10, 0.74, 0.52)  # left, bottom, width, height: left of the sliders (ti.GUI: top right)
@@ -46,7 +46,6 @@ class Window2D:
         self.gui = ti.GUI("tisph", size, background_color=0xFFFFFF)
         self.gui.fps_limit = None  # the Pacer sets the pace (ti.GUI otherwise sleeps to 60 frames/s)
         self.sliders, self.names = {}, []
-        self.bar = np.array([pack_rgb(c) for c in colour_table()], dtype=np.uint32)
 
     def attach(self, runner):
         self.live, sim = runner.live, runner.sim
@@ -104,12 +103,13 @@ class Window2D:
 
     def _colour_bar(self, top: float):
         """The colour table as 2 x 256 triangles in one call, with its ends labelled."""
-        n, (x0, y0, w, h) = len(self.bar), (0.25, 0.05, 0.45, 0.022)
+        bar = self.screen.packed_table
+        n, (x0, y0, w, h) = len(bar), (0.25, 0.05, 0.45, 0.022)
         xs = x0 + w * np.arange(n + 1) / n
         left, right = np.stack([xs[:-1], np.full(n, y0)], 1), np.stack([xs[1:], np.full(n, y0)], 1)
         up = np.array([0.0, h])
         self.gui.triangles(np.concatenate([left, right]), np.concatenate([right, right + up]),
-                           np.concatenate([left + up, left + up]), color=np.concatenate([self.bar, self.bar]))
+                           np.concatenate([left + up, left + up]), color=np.concatenate([bar, bar]))
         self.gui.text(f"Gamma: 0 ... {top:.3g}", (x0 + w + 0.01, y0 + h), font_size=14, color=TEXT_RGB)
 
     def _trace(self, info: dict):

@@ -31,6 +31,11 @@ def pack_rgb(rgb) -> int:
     return (r << 16) | (g << 8) | b
 
 
+def packed_table(table: np.ndarray) -> np.ndarray:
+    """A colour table as 0xRRGGBB uint32 (ti.GUI's colours)."""
+    return np.array([pack_rgb(c) for c in table], dtype=np.uint32)
+
+
 PACKED = {"rim": pack_rgb(RIM_RGB), "wall": pack_rgb(WALL_RGB), "bulk": pack_rgb(PHASE_RGB[0]),
           "drop": pack_rgb(PHASE_RGB[1])}
 
@@ -39,10 +44,12 @@ PACKED = {"rim": pack_rgb(RIM_RGB), "wall": pack_rgb(WALL_RGB), "bulk": pack_rgb
 class Screen:
     def __init__(self, sim, cmap: str = "viridis"):
         self.s, self.dim = sim, sim.dim
-        self.table = ti.Vector.field(3, ti.f32, 256)
-        self.table.from_numpy(colour_table(cmap))
-        self.packed = ti.field(ti.u32, 256)
-        self.packed.from_numpy(np.array([pack_rgb(c) for c in colour_table(cmap)], dtype=np.uint32))
+        table = colour_table(cmap)
+        self.table = ti.Vector.field(3, ti.f32, len(table))
+        self.table.from_numpy(table)
+        self.packed_table = packed_table(table)
+        self.packed = ti.field(ti.u32, len(table))
+        self.packed.from_numpy(self.packed_table)
         n = sim.n
         self.pos = ti.Vector.field(sim.dim, ti.f32, n)
         self.rgb = ti.field(ti.u32, n) if sim.dim == 2 else ti.Vector.field(3, ti.f32, n)

@@ -23,6 +23,12 @@ SURFACTANT_PARAMS = (
 )
 
 
+def linear_alpha_hat_ratio(beta: float, gamma0: float) -> float:
+    """alpha_hat / alpha(Gamma0) of the linear isotherm (P14) that keeps alpha(Gamma0) = alpha0: 1/(1 - beta
+    Gamma0); infinite for beta Gamma0 >= 1 (no positive alpha_hat does)."""
+    return 1.0 / (1.0 - beta * gamma0) if beta * gamma0 < 1 else math.inf
+
+
 def surfactant_model(values: dict, alpha0: float, diffusivity: float) -> SurfactantModel | None:
     """The model for these parameters, or None for a clean interface (gamma0 = 0)."""
     g0, ratio = values["gamma0"], values["alpha_hat_ratio"]
@@ -30,7 +36,7 @@ def surfactant_model(values: dict, alpha0: float, diffusivity: float) -> Surfact
         return None
     elasticity = 0.0
     if values["isotherm"] == "linear":
-        consistent = 1.0 / (1.0 - values["beta"] * g0) if values["beta"] * g0 < 1 else math.inf
+        consistent = linear_alpha_hat_ratio(values["beta"], g0)
         if not math.isclose(ratio, consistent, rel_tol=1e-6):
             raise InputError(f"parameters 'alpha_hat_ratio' = {ratio:g} and 'beta' = {values['beta']:g} are "
                              f"inconsistent: alpha(gamma0) = alpha0 needs alpha_hat_ratio = 1/(1 - beta gamma0) = "
