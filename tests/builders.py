@@ -1,8 +1,11 @@
 """Small set-ups built directly on `Setup` (no scene), shared by the core tests."""
 import numpy as np
 
+from tisph import checkpoint
 from tisph.model import FLUID, Phase, Setup, lattice
 from tisph.numerics import derive
+
+EMPTY_RUNNER = checkpoint.RunnerState(0.0, 0.0, [], {}, {}, [], None, None)  # a runner state at t = 0
 
 
 def periodic_box(dim, n_side, length=1.0, h_factor=1.0, phases=(Phase(1.0, 0.1),), phase_of=None,

@@ -10,11 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from builders import EMPTY_RUNNER
 from launch import tisph
 from tisph import checkpoint
 from tisph.params import InputError, parse_res
-
-EMPTY_RUNNER = checkpoint.RunnerState(0.0, 0.0, [], {}, {}, [], None, None)
 
 
 def tisph_run(*args, cwd, timeout=120):

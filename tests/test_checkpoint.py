@@ -9,13 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from builders import make_solver, two_phase_box
+from builders import EMPTY_RUNNER, make_solver, two_phase_box
 from launch import run_in_process, tisph
 from tisph import checkpoint
 from tisph.params import InputError
 
 COUETTE = ["couette", "--set", "Lz=2", "--no-render", "--quiet"]  # 200 fluid + 60 wall particles
-EMPTY_RUNNER = checkpoint.RunnerState(0.0, 0.0, [], {}, {}, [], None, None)
 
 
 def tisph_run(*args, cwd, wait=True, timeout=240):
