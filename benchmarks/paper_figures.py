@@ -2,7 +2,7 @@
 coloured by Gamma on one range for all the pictures (robust limits: 0 to the largest 98th percentile of the
 interface values, render.gamma_limits, so band-edge spikes do not squeeze the surface into one colour), the
 drop's particles cut open at the centre plane, and the x-z slice through the drop centre with velocity arrows
-(Fig. 6), at the chosen times.
+(Fig. 6), at the chosen times, for one run or several (stacked in one picture).
 
 For each time the nearest VTK frame is drawn by the 3D frame painter (tisph/render3d.py; one painter for the
 whole series, so the views share their scale) and the frames are stacked into one PNG; a JSON next to it
@@ -10,6 +10,7 @@ records the commit, the command, the run folder and, per picture, the frame's ti
 nearest to it (D, fragments, gamma_max_smooth).
 
     python benchmarks/paper_figures.py runs/fig5-3d-res6 --times 10,30,50 [--name fig5-3d-res6]
+    python benchmarks/paper_figures.py runs/fig4-3d-res6 runs/fig5-3d-res6-t35 --times 35 --name fig6-3d-res6
 """
 import argparse
 import json
@@ -42,45 +43,51 @@ def snapshot(path: Path) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("run", help="a 3D run folder written with --vtk")
+    p.add_argument("runs", nargs="+", metavar="run", help="3D run folders written with --vtk (several: stacked "
+                   "in one picture, on one scale and one Gamma range, like Fig. 6)")
     p.add_argument("--times", required=True, help="comma-separated times, e.g. 10,30,50")
-    p.add_argument("--name", default=None, help="output name (default: the run folder's name)")
+    p.add_argument("--name", default=None, help="output name (default: the run folder's name; needed for several)")
     args = p.parse_args(argv)
-    run = Path(args.run)
-    config = json.loads((run / "config.json").read_text())
-    if config["dim"] != 3:
-        p.error(f"{run} is a {config['dim']}D run: these pictures are 3D")
-    frames = read_pvd(run / "particles.pvd")
+    runs = [Path(r) for r in args.runs]
+    if args.name is None and len(runs) > 1:
+        p.error("--name is needed with more than one run folder")
     wanted = [float(t) for t in args.times.split(",")]
-    picked = [min(frames, key=lambda f: abs(f[0] - t)) for t in wanted]
-    rows = read_diagnostics(run / "diagnostics.csv")
-    params = config["parameters"]
-    dx = config["derived"]["dx"]
-    snaps = [snapshot(path) for _, path in picked]
-    painter = render3d.Frame3DPainter(snaps[0], dx, half_y=params.get("half_y"))
-    gamma_range = None
-    if "gamma" in snaps[0]:  # one colour range for the series: 0 to the largest of the robust tops
-        gamma_range = (0.0, max(render.gamma_limits(s)[1] for s in snaps))
-    for s in snaps:  # the views only grow: size them for the whole series first
-        painter.paint(s, "", gamma_range)
+    series = []  # (run, config, diagnostics, frame time, frame path, snapshot) for every run and time
+    for run in runs:
+        config = json.loads((run / "config.json").read_text())
+        if config["dim"] != 3:
+            p.error(f"{run} is a {config['dim']}D run: these pictures are 3D")
+        frames = read_pvd(run / "particles.pvd")
+        rows = read_diagnostics(run / "diagnostics.csv")
+        for t in wanted:
+            frame_t, path = min(frames, key=lambda f: abs(f[0] - t))
+            series.append((run, config, rows, frame_t, path, snapshot(path)))
+    snaps = [s[-1] for s in series]
+    first = series[0][1]
+    painter = render3d.Frame3DPainter(snaps[0], first["derived"]["dx"], half_y=first["parameters"].get("half_y"))
+    tops = [render.gamma_limits(s)[1] for s in snaps if "gamma" in s]
+    gamma_range = (0.0, max(tops)) if tops else None  # one colour range: 0 to the largest of the robust tops
+    ranges = [gamma_range if "gamma" in s else None for s in snaps]
+    for s, g in zip(snaps, ranges):  # the views only grow: size them for the whole series first
+        painter.paint(s, "", g)
     pictures, records = [], []
-    for (t, path), s in zip(picked, snaps):
+    for (run, config, rows, t, path, s), g in zip(series, ranges):
         k = int(np.argmin(np.abs(np.asarray(rows["t"]) - t)))
         row = {key: float(rows[key][k]) for key in ("t", "D", "n_fragments", "gamma_max_smooth") if key in rows}
-        text = render.frame_text(s, f"{config.get('preset') or config['scene']} 3D R/Δx = {config['res']}", params,
-                                 row.get("D"))
-        pictures.append(painter.paint(s, text, gamma_range))
-        records.append({"frame": str(path.relative_to(run)), "frame_t": t, "diagnostics_row": row})
+        text = render.frame_text(s, f"{config.get('preset') or config['scene']} 3D R/Δx = {config['res']}",
+                                 config["parameters"], row.get("D"))
+        pictures.append(painter.paint(s, text, g))
+        records.append({"run": str(run), "run_command": config.get("command"), "frame": str(path.relative_to(run)),
+                        "frame_t": t, "diagnostics_row": row})
     painter.close()
-    name = args.name or run.name
+    name = args.name or runs[0].name
     out = ROOT / "benchmarks" / "results"
     import imageio.v2 as imageio
 
     imageio.imwrite(out / f"{name}.png", np.concatenate(pictures, axis=0))
     (out / f"{name}.json").write_text(json.dumps({**provenance("python benchmarks/paper_figures.py"),
-                                                  "run": str(run), "run_command": config.get("command"),
                                                   "pictures": records}, indent=1) + "\n")
-    print(f"wrote {out / name}.png and .json: " + ", ".join(f"t = {r['frame_t']:g}" for r in records))
+    print(f"wrote {out / name}.png and .json: " + ", ".join(f"{r['run']} t = {r['frame_t']:g}" for r in records))
     return 0
 
 

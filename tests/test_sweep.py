@@ -120,6 +120,10 @@ def test_arch_and_precision_reach_every_case(tmp_path):
     for case in plan.cases:
         i = case.arguments.index("--arch")
         assert case.arguments[i:i + 4] == ("--arch", "cpu", "--precision", "f32")
+    for case in sweep_module.load(spec, tmp_path / "out", {"arch": "vulkan"}).cases:  # --arch replaces the spec's
+        i = case.arguments.index("--arch")
+        assert case.arguments[i:i + 4] == ("--arch", "vulkan", "--precision", "f32")
+    assert sweep_module.default_out(spec, None, None, "cpu") == Path("runs/sweep-spec-cpu")
 
 
 def test_command_line_res_and_t_end_replace_the_spec(tmp_path, capsys):

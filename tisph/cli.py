@@ -99,6 +99,8 @@ def main(argv=None) -> int:
                          help="every case at this resolution instead of the spec's res")
     sweep_p.add_argument("--t-end", type=float, default=None, metavar="T",
                          help="every case to this end time instead of the spec's t_end")
+    sweep_p.add_argument("--arch", default=None, metavar="ARCH",
+                         help="every case on this backend instead of the spec's arch (e.g. cpu for a GPU spec)")
     sweep_p.add_argument("--workers", type=int, default=None, metavar="N",
                          help="cases at a time on this machine (default 1)")
     sweep_p.add_argument("--threads-per-case", type=int, default=1, metavar="N",
@@ -115,7 +117,7 @@ def main(argv=None) -> int:
 
         try:
             return sweep(args.spec, args.out, args.workers, args.threads_per_case, args.scheduler,
-                         args.checkpoint_seconds, args.map_only, args.res, args.t_end)
+                         args.checkpoint_seconds, args.map_only, args.res, args.t_end, args.arch)
         except InputError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2

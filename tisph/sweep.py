@@ -269,20 +269,20 @@ def check_options(workers, threads_per_case, scheduler, checkpoint_seconds):
         raise InputError(f"--checkpoint-seconds {checkpoint_seconds}: allowed a positive number of seconds")
 
 
-def default_out(spec, res=None, t_end=None) -> Path:
-    """runs/sweep-SPEC_STEM, with -resR / -tT where the command line replaces the spec's value."""
+def default_out(spec, res=None, t_end=None, arch=None) -> Path:
+    """runs/sweep-SPEC_STEM, with -resR / -tT / -ARCH where the command line replaces the spec's value."""
     return Path("runs/sweep-" + Path(spec).stem + (f"-res{res:g}" if res is not None else "")
-                + (f"-t{t_end:g}" if t_end is not None else ""))
+                + (f"-t{t_end:g}" if t_end is not None else "") + (f"-{arch}" if arch is not None else ""))
 
 
 def sweep(spec, out=None, workers=None, threads_per_case=1, scheduler=None, checkpoint_seconds=60.0,
-          map_only=False, res=None, t_end=None) -> int:
+          map_only=False, res=None, t_end=None, arch=None) -> int:
     """Check the spec and the folders, run the cases (unless map_only), write the table and the map.
-    `res` and `t_end` replace the spec's (the same map at another resolution or length)."""
+    `res`, `t_end` and `arch` replace the spec's (the same map at another resolution, length or backend)."""
     check_options(workers, threads_per_case, scheduler, checkpoint_seconds)
-    out = Path(out or default_out(spec, res, t_end))
+    out = Path(out or default_out(spec, res, t_end, arch))
     rundir.check_writable(out)
-    plan = load(spec, out, {"res": res, "t_end": t_end})
+    plan = load(spec, out, {"res": res, "t_end": t_end, "arch": arch})
     check_folders(plan, out)
     if map_only:
         if not (out / "cases").is_dir():

@@ -214,7 +214,7 @@ def axis_tables(spec: dict, scene, fixed: dict) -> list[dict]:
 
 def load(path, out: Path, settings: dict | None = None) -> Sweep:
     """The checked sweep of the spec file at `path`, every case prepared as `run` would for its folder
-    OUT/cases/NAME (InputError else). `settings` (res, t_end) given on the command line replace the spec's."""
+    OUT/cases/NAME (InputError else). `settings` (res, t_end, arch) given on the command line replace the spec's."""
     path = Path(path)
     try:
         spec = read_toml(path)
