@@ -26,6 +26,24 @@ def periodic_box(dim, n_side, length=1.0, h_factor=1.0, phases=(Phase(1.0, 0.1),
                  phase=phase, kind=np.full(len(x), FLUID), phases=tuple(phases), v=v)
 
 
+def disturb_shear_drop(st, rng) -> None:
+    """A shear-drop set-up pushed far from rest, in place: fluid positions jittered by 0.15 dx (folded back into
+    the box at a mirror axis), the shear profile v_x = G z plus Gaussian noise of 0.2, and Gamma random in
+    [0.5, 1.5], so that particles cross the band edges and every surfactant flux is busy."""
+    fl = st.kind == FLUID
+    x = st.x.copy()
+    x[fl] += 0.15 * st.dx * rng.uniform(-1.0, 1.0, x[fl].shape)
+    for axis in (a for a, mode in enumerate(st.axes) if mode == "mirror"):
+        lo, hi = st.box_lo[axis], st.box_hi[axis]
+        x[fl, axis] = np.where(x[fl, axis] < lo, 2 * lo - x[fl, axis], x[fl, axis])
+        x[fl, axis] = np.where(x[fl, axis] > hi, 2 * hi - x[fl, axis], x[fl, axis])
+    v = np.zeros_like(x)
+    v[fl, 0] = x[fl, -1]
+    v[fl] += 0.2 * rng.normal(size=v[fl].shape)
+    st.x, st.v = x, v
+    st.gamma_init = 1.0 + 0.5 * rng.uniform(-1.0, 1.0, len(x))
+
+
 def make_solver(setup, dt_factor=1.0, **kwargs):
     from tisph.solver import Solver
 

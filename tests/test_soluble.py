@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from builders import disturb_shear_drop
 from tisph.model import FLUID
 from tisph.numerics import derive
 from tisph.params import InputError
@@ -114,22 +115,12 @@ def test_bulk_diffusion_decays_at_the_analytic_rate(ti_cpu):
 
 def jittered_shear_drop(dim, res, overrides, seed):
     """A shear drop with a soluble surfactant in both phases, jittered positions, the shear profile plus
-    noise, random Gamma and C: far from equilibrium, so every pair flux is busy."""
+    noise, random Gamma and C (builders.disturb_shear_drop): far from equilibrium, so every pair flux is busy."""
     rng = np.random.default_rng(seed)
     scene, values, st = build("shear_drop", {"gamma0": 1.0, "soluble_in": "both", "Bi": 5.0, "Pe_b": 2.0,
                                              "Lx": 3.0, "Lz": 3.0, **overrides}, dim, res)
-    fl = st.kind == FLUID
-    x = st.x.copy()
-    x[fl] += 0.15 * st.dx * rng.uniform(-1.0, 1.0, x[fl].shape)
-    if dim == 3:
-        lo, hi = st.box_lo[1], st.box_hi[1]
-        x[fl, 1] = np.clip(x[fl, 1], lo + 1e-9, hi - 1e-9)
-    v = np.zeros_like(x)
-    v[fl, 0] = x[fl, -1]
-    v[fl] += 0.2 * rng.normal(size=v[fl].shape)
-    st.x, st.v = x, v
-    st.gamma_init = 1.0 + 0.5 * rng.uniform(-1.0, 1.0, len(x))
-    st.bulk_init = st.surfactant.soluble.c_eq * (1.0 + 0.9 * rng.uniform(-1.0, 1.0, len(x)))
+    disturb_shear_drop(st, rng)
+    st.bulk_init = st.surfactant.soluble.c_eq * (1.0 + 0.9 * rng.uniform(-1.0, 1.0, len(st.x)))
     return values, st
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import taichi as ti
 
+from builders import disturb_shear_drop
 from tisph.model import FLUID
 from tisph.numerics import derive
 from tisph.params import InputError
@@ -153,16 +154,7 @@ def test_conservation_3d_shear_half_box(ti_cpu):
     values = scene.resolve(dict(gamma0=1.0, Lx=3.0, Ly=3.2, Lz=3.0, half_y=True))
     st = scene.build(values, 3, 5)
     assert st.axes == ("periodic", "mirror", "wall") and st.box_lo[1] == 0.0
-    fl = st.kind == FLUID
-    x = st.x.copy()
-    x[fl] += 0.15 * st.dx * rng.uniform(-1.0, 1.0, x[fl].shape)
-    x[fl, 1] = np.abs(x[fl, 1])
-    x[fl, 1] = np.where(x[fl, 1] > st.box_hi[1], 2 * st.box_hi[1] - x[fl, 1], x[fl, 1])
-    v = np.zeros_like(x)
-    v[fl, 0] = x[fl, 2]
-    v[fl] += 0.2 * rng.normal(size=v[fl].shape)
-    st.x, st.v = x, v
-    st.gamma_init = 1.0 + 0.5 * rng.uniform(-1.0, 1.0, len(x))
+    disturb_shear_drop(st, rng)
     sim = solver(st)
     assert sim.grid.mirror_axis == 1 and sim.surfactant.marangoni and sim.surfactant.coef[None].beta > 0
     start = sim.measure()
