@@ -64,6 +64,10 @@ def main(argv=None) -> int:
             series.append((run, config, rows, frame_t, path, snapshot(path)))
     snaps = [s[-1] for s in series]
     first = series[0][1]
+    for run, config, *_ in series:  # one painter draws them all: its dx and mirror plane must hold for each
+        if (config["derived"]["dx"], config["parameters"].get("half_y")) != (first["derived"]["dx"],
+                                                                            first["parameters"].get("half_y")):
+            p.error(f"{run}: another dx or half_y than {runs[0]}; one picture needs runs of one geometry")
     painter = render3d.Frame3DPainter(snaps[0], first["derived"]["dx"], half_y=first["parameters"].get("half_y"))
     tops = [render.gamma_limits(s)[1] for s in snaps if "gamma" in s]
     gamma_range = (0.0, max(tops)) if tops else None  # one colour range: 0 to the largest of the robust tops
