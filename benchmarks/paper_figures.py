@@ -81,16 +81,16 @@ def main(argv=None) -> int:
         text = render.frame_text(s, f"{config.get('preset') or config['scene']} 3D R/Δx = {config['res']}",
                                  config["parameters"], row.get("D"))
         pictures.append(painter.paint(s, text, g))
-        records.append({"run": str(run), "run_command": config.get("command"), "frame": str(path.relative_to(run)),
-                        "frame_t": t, "diagnostics_row": row})
+        records.append({"run": str(run), "frame": str(path.relative_to(run)), "frame_t": t, "diagnostics_row": row})
     painter.close()
     name = args.name or runs[0].name
     out = ROOT / "benchmarks" / "results"
     import imageio.v2 as imageio
 
     imageio.imwrite(out / f"{name}.png", np.concatenate(pictures, axis=0))
+    commands = {str(run): config.get("command") for run, config, *_ in series}  # each run's command, once
     (out / f"{name}.json").write_text(json.dumps({**provenance("python benchmarks/paper_figures.py"),
-                                                  "pictures": records}, indent=1) + "\n")
+                                                  "run_commands": commands, "pictures": records}, indent=1) + "\n")
     print(f"wrote {out / name}.png and .json: " + ", ".join(f"{r['run']} t = {r['frame_t']:g}" for r in records))
     return 0
 
