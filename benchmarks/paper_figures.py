@@ -88,7 +88,8 @@ def main(argv=None) -> int:
     import imageio.v2 as imageio
 
     imageio.imwrite(out / f"{name}.png", np.concatenate(pictures, axis=0))
-    commands = {str(run): config.get("command") for run, config, *_ in series}  # each run's command, once
+    commands = {str(run): [config.get("command"), *config.get("resumed", [])]  # each run's commands, once
+                for run, config, *_ in series}
     (out / f"{name}.json").write_text(json.dumps({**provenance("python benchmarks/paper_figures.py"),
                                                   "run_commands": commands, "pictures": records}, indent=1) + "\n")
     print(f"wrote {out / name}.png and .json: " + ", ".join(f"{r['run']} t = {r['frame_t']:g}" for r in records))
