@@ -52,23 +52,23 @@ def main(argv=None) -> int:
     if args.name is None and len(runs) > 1:
         p.error("--name is needed with more than one run folder")
     wanted = [float(t) for t in args.times.split(",")]
-    series = []  # (run, config, diagnostics, frame time, frame path, snapshot) for every run and time
-    for run in runs:
-        config = json.loads((run / "config.json").read_text())
+    configs = {run: json.loads((run / "config.json").read_text()) for run in runs}
+    first = configs[runs[0]]
+    dx, half_y = first["derived"]["dx"], first["parameters"].get("half_y")  # one painter draws every run
+    for run, config in configs.items():  # checked before any frame is read
         if config["dim"] != 3:
             p.error(f"{run} is a {config['dim']}D run: these pictures are 3D")
+        if (config["derived"]["dx"], config["parameters"].get("half_y")) != (dx, half_y):
+            p.error(f"{run}: another dx or half_y than {runs[0]}; one picture needs runs of one geometry")
+    series = []  # (run, config, diagnostics, frame time, frame path, snapshot) for every run and time
+    for run, config in configs.items():
         frames = read_pvd(run / "particles.pvd")
         rows = read_diagnostics(run / "diagnostics.csv")
         for t in wanted:
             frame_t, path = min(frames, key=lambda f: abs(f[0] - t))
             series.append((run, config, rows, frame_t, path, snapshot(path)))
     snaps = [s[-1] for s in series]
-    first = series[0][1]
-    for run, config, *_ in series:  # one painter draws them all: its dx and mirror plane must hold for each
-        if (config["derived"]["dx"], config["parameters"].get("half_y")) != (first["derived"]["dx"],
-                                                                            first["parameters"].get("half_y")):
-            p.error(f"{run}: another dx or half_y than {runs[0]}; one picture needs runs of one geometry")
-    painter = render3d.Frame3DPainter(snaps[0], first["derived"]["dx"], half_y=first["parameters"].get("half_y"))
+    painter = render3d.Frame3DPainter(snaps[0], dx, half_y=half_y)
     tops = [render.gamma_limits(s)[1] for s in snaps if "gamma" in s]
     gamma_range = (0.0, max(tops)) if tops else None  # one colour range: 0 to the largest of the robust tops
     ranges = [gamma_range if "gamma" in s else None for s in snaps]
@@ -88,8 +88,7 @@ def main(argv=None) -> int:
     import imageio.v2 as imageio
 
     imageio.imwrite(out / f"{name}.png", np.concatenate(pictures, axis=0))
-    commands = {str(run): [config.get("command"), *config.get("resumed", [])]  # each run's commands, once
-                for run, config, *_ in series}
+    commands = {str(run): [config.get("command"), *config.get("resumed", [])] for run, config in configs.items()}
     (out / f"{name}.json").write_text(json.dumps({**provenance("python benchmarks/paper_figures.py"),
                                                   "run_commands": commands, "pictures": records}, indent=1) + "\n")
     print(f"wrote {out / name}.png and .json: " + ", ".join(f"{r['run']} t = {r['frame_t']:g}" for r in records))
