@@ -4,6 +4,7 @@ which must stay byte for byte as they were (a fresh --out folder must not appear
 import json
 import os
 import re
+import shlex
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -172,6 +173,8 @@ def test_fractional_res_runs(tmp_path):
     config = json.loads((out / "config.json").read_text())
     summary = json.loads((out / "summary.json").read_text())
     assert config["res"] == 12.5 and config["derived"]["dx"] == pytest.approx(0.08, rel=1e-12)
+    assert config["command"] == ("python -m tisph run static_drop --res 12.5 --max-steps 2 --no-render --quiet "
+                                 f"--out {shlex.quote(str(out))}")  # as a user types it again
     assert summary["n_fluid"] == 50 * 50 and summary["steps"] == 2 and summary["status"] == "ok"
 
 

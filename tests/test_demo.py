@@ -102,6 +102,7 @@ def test_demo_vtk_series_loads_with_the_fields(run_dir):
     times = [t for t, _ in series]
     assert len(series) == FRAMES and times[0] == 0 and np.all(np.diff(times) > 0)
     config = json.loads((run_dir / "config.json").read_text())
+    assert config["command"].startswith(f"python {DEMO} --arch cpu --res 5 ")  # the script as it was run
     n = config["derived"]["n_fluid"] + config["derived"]["n_wall"]
     for _, path in series:
         mesh = pv.read(path)

@@ -1,6 +1,7 @@
 """`python -m tisph validate`: the quick table runs, every row within its bound, and a row outside its bound
 or a failed run makes the command exit 1."""
 import json
+import shlex
 from pathlib import Path
 
 import tisph.validate as validate
@@ -33,6 +34,12 @@ def test_row_outside_its_bound_exits_1(tmp_path, monkeypatch):
     assert validate.validate(True, None, str(tmp_path), 1) == 1
     row = json.loads((tmp_path / "validate.json").read_text())["rows"][0]
     assert not row["passed"] and row["error"] > 1e-4
+    run = next(p.parent for p in tmp_path.rglob("config.json"))  # the case's run: a `python -m tisph run` process
+    command = json.loads((run / "config.json").read_text())["command"]
+    assert command == shlex.join(["python", "-m", "tisph", *tight.command(run)])  # as typed, ready to run again
+    assert validate.finished_run(run, tight) is not None  # --reuse takes it
+    longer = validate.Case(**{**case.__dict__, "t_end": 2 * case.t_end})
+    assert validate.finished_run(run, longer) is None  # not the same case
 
 
 def test_unknown_case_is_refused(tmp_path):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import platform
+import shlex
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -171,8 +172,17 @@ def config_record(prep: Prepared) -> dict:
                     "box_lo": st.box_lo, "box_hi": st.box_hi,
                     "soluble": soluble_constants(st)},
         "options": {k: getattr(req, k) for k in SAVED},
-        "command": " ".join(sys.argv), "python": platform.python_version(),
+        "command": command_line(), "python": platform.python_version(),
     }
+
+
+def command_line() -> str:
+    """This process's command line as it can be typed again: `python -m tisph ...` for the package's entry point
+    (whose sys.argv[0] Python sets to the full path of tisph/__main__.py), else `python SCRIPT ...` as the script
+    was given (e.g. demos/shear_drop.py); the arguments quoted for a POSIX shell."""
+    program = Path(sys.argv[0])
+    head = ["-m", "tisph"] if program.resolve() == Path(__file__).with_name("__main__.py").resolve() else [str(program)]
+    return shlex.join(["python", *head, *sys.argv[1:]])
 
 
 def describe(prep: Prepared) -> str:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -122,7 +123,9 @@ def finished_run(out: Path, case: Case) -> dict | None:
         summary = json.loads((out / "summary.json").read_text())
     except (OSError, ValueError):
         return None
-    same = config.get("command", "").split(" --out ")[0].endswith(" ".join(case.arguments()))
+    words = shlex.split(config.get("command", ""))
+    arguments = case.arguments()
+    same = (words[:words.index("--out")] if "--out" in words else words)[-len(arguments):] == arguments
     return summary if same and summary.get("status") == "ok" else None
 
 
