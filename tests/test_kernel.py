@@ -105,3 +105,31 @@ def test_gradient_formula_and_sign(ti_cpu, name, dim):
                     - kern.w_numpy(np.linalg.norm(r_ij - step, axis=1))) / (2 * eps)
     assert np.abs(grad - fd).max() < 1e-7 * np.abs(grad).max()
     assert np.all(np.einsum("nd,nd->n", grad, -r_ij) > 0.0)  # along x_j - x_i
+
+
+@pytest.mark.parametrize("name", KERNELS)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_gradient_factor_is_finite_at_zero(ti_cpu, name, dim):
+    """F = (dW/dr)/r (Kernel.f): the quotient for r > 0, and at r = 0 (a particle meeting its own mirror image)
+    its limit, which is W''(0) since W'(0) = 0: checked against the second difference of the numpy kernel,
+    d(eps) = 2 (W(eps) - W(0)) / eps^2, Richardson-extrapolated (2 d(eps/2) - d(eps)): the Wendland kernels have
+    a q^3 term, which makes d(eps) first order."""
+    kern = Kernel(dim, H, name)
+    r_np = np.r_[0.0, np.linspace(0.01, 1.1 * SUPPORT_FACTOR[name], 200) * H]
+    r, f = ti.field(ti.f64, len(r_np)), ti.field(ti.f64, len(r_np))
+    r.from_numpy(r_np)
+
+    @ti.kernel
+    def run():
+        for i in range(len(r_np)):
+            f[i] = kern.f(r[i])
+
+    run()
+    out = f.to_numpy()
+    _, dw = evaluate_taichi(kern, r_np)
+    np.testing.assert_array_equal(out[1:], dw[1:] / r_np[1:])
+    def d(eps):
+        return 2.0 * (kern.w_numpy(eps) - kern.w_numpy(0.0)) / eps**2
+
+    eps = 1e-3 * H
+    assert out[0] == pytest.approx(2.0 * d(eps / 2) - d(eps), rel=1e-6) and out[0] < 0.0

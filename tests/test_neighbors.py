@@ -115,9 +115,9 @@ def test_walls_list_fluid_only(ti_cpu, dim):
 def test_lists_are_symmetric_on_a_lattice(ti_cpu, dim, axes):
     """A cell-centred lattice at h = dx has pairs at exactly the support 3dx, also across the periodic
     boundary and through the mirror planes, where rounding decides. The scan rounds a pair's distance the
-    same way from both ends ((x_i - x_j) + period, 2 plane - (x_i + x_j)), so (i, j, image) is listed iff
-    (j, i, image) is: the pair terms then cancel exactly. Measured before that rounding: 80 one-sided pairs
-    in the 2D static drop's box."""
+    same way from both ends ((x_i - x_j) + period; through a plane, neighbors.through_plane), so (i, j, image)
+    is listed iff (j, i, image) is: the pair terms then cancel exactly. Measured before that rounding: 80
+    one-sided pairs in the 2D static drop's box."""
     n_side = 12 if dim == 2 else 9
     dx = 1.0 / n_side
     lo, hi = np.zeros(dim), np.ones(dim)
@@ -129,3 +129,48 @@ def test_lists_are_symmetric_on_a_lattice(ti_cpu, dim, axes):
     assert len(at_support) > 0  # the lattice has pairs at exactly the support: the test can fail
     one_sided = {(i, j, img) for i, j, img in got if (j, i, img) not in got}
     assert not one_sided, sorted(one_sided)[:5]
+
+
+def pair_vectors(grid, n, dim):
+    """r_ij of every list entry, as pair() computes it for the physics passes: (n, capacity, dim)."""
+    out = ti.Vector.field(dim, ti.f64, (n, grid.capacity))
+
+    @ti.kernel
+    def fill():
+        for i in range(n):
+            for k in range(grid.count[i]):
+                _, _, r = grid.pair(i, k)
+                out[i, k] = r
+
+    fill()
+    return out.to_numpy()
+
+
+def test_pair_vectors_are_antisymmetric_to_the_bit_across_mirror_planes(ti_cpu):
+    """pair() gives r_ji = -r_ij for an ordinary pair and its mirror (the plane's component kept, the others
+    negated) for an image pair, bit for bit, with planes at y = -0.3 and 0.4 (not exactly representable
+    sums): then W_ij = W_ji and every pair term is conservative by construction. x_i - (2P - x_j), the form
+    used before, and (x_i + x_j) - 2P both fail here (Taichi compiles with fast math, which may reassociate)."""
+    rng = np.random.default_rng(11)
+    dim, axes = 3, ("periodic", "mirror", "periodic")
+    lo, hi = np.array([-0.3, -0.3, -0.3]), np.array([0.5, 0.4, 0.6])
+    n = 1500
+    dx = (np.prod(hi - lo) / n) ** (1 / dim)
+    x_np = lo + rng.uniform(0.0, 1.0, (n, dim)) * (hi - lo)
+    x, kind = ti.Vector.field(dim, ti.f64, n), ti.field(ti.i32, n)
+    x.from_numpy(x_np)
+    kind.from_numpy(np.zeros(n, np.int32))
+    grid = NeighbourGrid(dim, n, lo, hi, axes, 3.0 * dx, 0.0, dx, x, kind)
+    grid.register(x, kind)
+    grid.sort()
+    grid.build()
+    r = pair_vectors(grid, n, dim)
+    count, entries = grid.count.to_numpy(), grid.entries.to_numpy()
+    where = {(i, code >> 2, code & 3): k for i in range(n) for k, code in enumerate(entries[i, :count[i]])}
+    flip = {0: np.array([-1.0, -1.0, -1.0]), 1: np.array([-1.0, 1.0, -1.0]), 2: np.array([-1.0, 1.0, -1.0])}
+    image_pairs = 0
+    for (i, j, img), k in where.items():
+        back = r[j, where[(j, i, img)]]
+        assert np.array_equal(back, flip[img] * r[i, k]), (i, j, img, back - flip[img] * r[i, k])
+        image_pairs += img != 0 and i != j
+    assert image_pairs > 100  # pairs through both planes: the test can fail

@@ -81,15 +81,14 @@ class FluidTerms:
                 vi2, rho_i, p_i, v_i = s.vol[i] ** 2, s.rho[i], s.p[i], s.v[i]
                 for k in range(nb.count[i]):
                     j, img, r = nb.pair(i, k)
-                    dist = r.norm()
-                    dw = s.kernel.dw_dr(dist)
+                    f = s.kernel.f(r.norm())  # (dW/dr)/r: grad_i W_ij = f r_ij
                     vol_sq = vi2 + s.vol[j] ** 2  # V_i^2 + V_j^2 of (P8), (P9)
                     p_ij = (s.rho[j] * p_i + rho_i * s.p[j]) / (rho_i + s.rho[j])
-                    acc -= vol_sq * p_ij * dw / dist * r  # (P8)
+                    acc -= vol_sq * p_ij * f * r  # (P8)
                     v_j = nb.reflect(self.viscous_velocity(j), img)
-                    acc += vol_sq * self.pair_viscosity(i, j) * dw / dist * (v_i - v_j)  # (P9)
+                    acc += vol_sq * self.pair_viscosity(i, j) * f * (v_i - v_j)  # (P9)
                     if ti.static(s.has_bulk):
-                        bulk_terms += s.bulk.diffusion_term(i, j, dw / dist)
+                        bulk_terms += s.bulk.diffusion_term(i, j, f)
                 s.acc[i] = acc / s.mass[s.phase[i]]
                 if ti.static(s.has_bulk):
                     s.bulk.rate[i] = s.bulk.diffusion_rate(i, bulk_terms)

@@ -68,9 +68,8 @@ class InterfaceTerms:
             for k in range(nb.count[i]):
                 j, img, r = nb.pair(i, k)
                 if s.kind[j] == FLUID and s.phase[j] != ph:
-                    dist = r.norm()
                     c_ij = rho_i / (rho_i + s.rho[j])
-                    g += (vi2 + s.vol[j] ** 2) * c_ij * s.kernel.dw_dr(dist) / dist * r
+                    g += (vi2 + s.vol[j] ** 2) * c_ij * s.kernel.f(r.norm()) * r
             g /= s.vol[i]
             mag = g.norm()
             self.grad_c[i] = g
@@ -95,7 +94,7 @@ class InterfaceTerms:
             for k in range(nb.count[i]):
                 j, img, r = nb.pair(i, k)
                 if self.has_normal[j]:
-                    dw = s.kernel.dw_dr(r.norm()) / r.norm()
+                    dw = s.kernel.f(r.norm())
                     sign = 1.0 if s.phase[j] == ph else -1.0
                     n_j = nb.reflect(self.normal[j], img)
                     num += (n_i - sign * n_j).dot(r) * dw * s.vol[j]

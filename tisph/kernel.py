@@ -9,8 +9,12 @@ With q = r/h (terms dropped outside their range; docs/equations.md, tag K):
     dW/dq = -5 sigma_d q (1 - q/2)^3;
 - Wendland C4, support 2h: W = sigma_d (1 - q/2)^6 (35/12 q^2 + 3q + 1), sigma_2 = 9/(4 pi h^2),
     sigma_3 = 495/(256 pi h^3);  dW/dq = -14/3 sigma_d q (1 + 5/2 q) (1 - q/2)^5.
-Each integrates to 1 over space. The kernel is a compile-time choice (ti.static): the scene parameter
-`kernel`. With support 2h the Wendland kernels reach as far as the quintic at h_factor 1.5 (radius 3 dx).
+Each integrates to 1 over space. F(r) = (dW/dr)/r, the factor of every gradient (grad_i W_ij = F r_ij), is
+finite at r = 0 for all three (dW/dq vanishes linearly there): F(0) = sigma_d c_0 / h^2 with c_0 the limit of
+(dW/dq)/q, -120 for the quintic (dW/dq = -5 (24 q - 24 q^3 + 10 q^4) on q < 1), -5 for C2 and -14/3 for C4.
+A particle on a mirror plane meets its own image at r = 0, where the quotient alone would be 0/0.
+The kernel is a compile-time choice (ti.static): the scene parameter `kernel`. With support 2h the Wendland
+kernels reach as far as the quintic at h_factor 1.5 (radius 3 dx).
 """
 import math
 
@@ -19,6 +23,7 @@ import taichi as ti
 
 KERNELS = ("quintic", "wendland_c2", "wendland_c4")
 SUPPORT_FACTOR = {"quintic": 3.0, "wendland_c2": 2.0, "wendland_c4": 2.0}  # support radius / h
+GRADIENT_AT_ZERO = {"quintic": -120.0, "wendland_c2": -5.0, "wendland_c4": -14.0 / 3.0}  # lim (dW/dq)/q, q -> 0
 
 
 def normalisation(dim: int, h: float, kernel: str = "quintic") -> float:
@@ -81,6 +86,15 @@ class Kernel:
             if q < 2.0:
                 s = -(14.0 / 3.0) * q * (1.0 + 2.5 * q) * (1.0 - 0.5 * q) ** 5
         return self.sigma * s / self.h
+
+    @ti.func
+    def f(self, r):
+        """F = (dW/dr)/r (<= 0), so that grad_i W_ij = F r_ij; its limit at r = 0 (a particle and its own
+        mirror image on the plane), where the quotient is 0/0."""
+        out = self.sigma * GRADIENT_AT_ZERO[self.name] / self.h**2
+        if r > 0.0:
+            out = self.dw_dr(r) / r
+        return out
 
     def w_numpy(self, r):
         """The same kernel in numpy, for tests and post-processing."""

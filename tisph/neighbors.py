@@ -124,6 +124,13 @@ class NeighbourGrid:
         return w
 
     @ti.func
+    def through_plane(self, a, b, plane):
+        """The mirror-axis component of x_i - image(x_j) for coordinates a, b: a + b - 2P, computed from
+        (min, max) of the two, so that it is the same to the bit from both ends of the pair whatever order
+        Taichi's fast math evaluates the sum in (x_i - (2P - x_j) and (a + b) - 2P are not)."""
+        return (ti.min(a, b) + ti.max(a, b)) - 2.0 * plane
+
+    @ti.func
     def wrap_delta(self, r):
         """Minimum-image displacement on periodic axes (|r| < L/2 after the wrap: positions are in the box)."""
         for a in ti.static(range(self.dim)):
@@ -136,10 +143,16 @@ class NeighbourGrid:
 
     @ti.func
     def pair(self, i, k):
-        """The k-th neighbour of i: (j, image, r_ij = x_i - x_j' with x_j' the image of x_j)."""
+        """The k-th neighbour of i: (j, image, r_ij = x_i - x_j' with x_j' the image of x_j). Across a plane
+        P the mirror component is through_plane's, as in the list build: W_ij = W_ji and r_ji = -r_ij
+        (mirrored) to the bit, whatever the plane."""
         code = self.entries[i, k]
         j, img = code >> 2, code & 3
-        r = self.wrap_delta(self.x[i] - self.image(self.x[j], img))
+        r = self.wrap_delta(self.x[i] - self.x[j])
+        if ti.static(self.mirror_axis >= 0):
+            if img != 0:
+                m = ti.static(self.mirror_axis)
+                r[m] = self.through_plane(self.x[i][m], self.x[j][m], self.lo[m] if img == 1 else self.hi[m])
         return j, img, r
 
     @ti.func
@@ -265,7 +278,7 @@ class NeighbourGrid:
         base = self.cell_coord(p)
         last = ti.static(self.dim - 1)
         m = ti.static(max(self.mirror_axis, 0))
-        two_plane = 2.0 * (self.lo[m] if img == 1 else self.hi[m])  # the image's plane, doubled
+        plane = self.lo[m] if img == 1 else self.hi[m]  # the image's plane
         x_im = self.x[i][m]
         n_last = ti.static(self.ncell[last])
         wraps = ti.static(self.periodic[last])
@@ -302,8 +315,8 @@ class NeighbourGrid:
                             if ti.static(self.periodic[a]):
                                 r[a] += shift[a]
                         if ti.static(self.mirror_axis >= 0):
-                            if img != 0:  # 2 plane - (x_i + x_j): the same rounding from both ends of the pair
-                                r[m] = two_plane - (x_im + x_j[m])
+                            if img != 0:  # the same rounding from both ends of the pair, as in pair()
+                                r[m] = self.through_plane(x_im, x_j[m], plane)
                         if r.norm_sqr() < self.support * self.support:
                             if (img != 0 or j != i) and not (wall_i and self.kind[j] == WALL):
                                 if n_i < self.capacity:

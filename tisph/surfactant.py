@@ -183,8 +183,7 @@ class SurfactantTerms:
             for k in range(nb.count[i]):
                 j, img, r = nb.pair(i, k)
                 if it.has_normal[j]:
-                    dist = r.norm()
-                    f = s.kernel.dw_dr(dist) / dist  # (dW/dr) / r: grad W = f r
+                    f = s.kernel.f(r.norm())  # (dW/dr) / r: grad W = f r
                     b += s.vol[j] * f * r.outer_product(r)
                     acc += s.vol[j] * (self.gamma[j] - self.gamma[i]) * f * r
                     r_t = r - r.dot(n_i) * n_i
@@ -211,11 +210,10 @@ class SurfactantTerms:
         j, img, r = nb.pair(i, k)
         f = 0.0
         if it.has_normal[j]:
-            dist = r.norm()
             lam_i = self.flux(i) * s.vol[i] ** 2
             lam_j = nb.reflect(self.flux(j), img) * s.vol[j] ** 2
             tau_ij = 0.5 * (self.tau[i] + self.tau[j])
-            f = tau_ij * (lam_i + lam_j).dot(s.kernel.dw_dr(dist) / dist * r)
+            f = tau_ij * (lam_i + lam_j).dot(s.kernel.f(r.norm()) * r)
         return j, f
 
     @ti.kernel
@@ -246,9 +244,9 @@ class SurfactantTerms:
         limited = 0
         for m in range(it.n_members[None]):
             i = it.members[m]
-            share = 1.0
-            if dt * self.outflow[i] > self.mass[i]:
-                share = ti.max(self.mass[i], 0.0) / (dt * self.outflow[i])
+            share, out = 1.0, dt * self.outflow[i]
+            if out > self.mass[i] and out > 0.0:  # no outflow (or dt = 0: refresh) keeps 1, not 0/0 at m_s < 0
+                share = ti.max(self.mass[i], 0.0) / out
                 limited += 1
             self.limiter[i] = share
         return limited
