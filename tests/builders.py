@@ -50,6 +50,44 @@ def make_solver(setup, dt_factor=1.0, **kwargs):
     return Solver(setup, derive(setup, dt_factor), **kwargs)
 
 
+def scene_setup(name, dim, res, **overrides):
+    """A scene's resolved values and its Setup, as prepare() builds them (no runner, nothing written):
+    (scene, values, setup)."""
+    from tisph.scenes import SCENES
+
+    scene = SCENES[name]
+    values = scene.resolve(overrides)
+    return scene, values, scene.build(values, dim, res)
+
+
+def scene_solver(setup, values, fused=True, density_error_bound=None):
+    """A Solver for a scene's Setup with the scene's numerics, as the runner makes it (time-step factor,
+    density variation, density bound and curvature from the values; the bound replaceable)."""
+    from tisph.solver import Solver
+
+    bound = values["density_error_bound"] if density_error_bound is None else density_error_bound
+    return Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]), bound,
+                  values.get("curvature", "tangential"), fused=fused)
+
+
+def record(scene, values, sim, t_end, every=10):
+    """Step sim to t_end with a diagnostics row (measure() and the scene's columns) at the start, every
+    `every` steps and at the end, as the runner writes them: (rows, the scene's metrics of them)."""
+    rows = []
+
+    def row():
+        rows.append({"t": sim.t, "step": sim.steps, **sim.measure(), **scene.columns(sim, values, sim.snapshot())})
+
+    row()
+    while sim.t < t_end - 1e-12:
+        sim.step()
+        if sim.steps % every == 0:
+            row()
+    if rows[-1]["step"] != sim.steps:
+        row()
+    return rows, scene.metrics(sim, values, rows)
+
+
 # One canonical two-phase periodic box per dimension, shared by the density, conservation, rest and failure
 # tests: Taichi bakes the geometry (n, box, support) into its kernels, so reusing one geometry lets the
 # offline cache compile it once for the whole suite.
@@ -63,12 +101,6 @@ def two_phase_box(dim, **kwargs):
 
 
 def couette_solver(dim, **overrides):
-    """A couette scene (tisph/scenes/couette.py) built straight into a Solver, without the runner."""
-    from tisph.scenes import SCENES
-    from tisph.solver import Solver
-
-    scene = SCENES["couette"]
-    values = scene.resolve(overrides)
-    setup = scene.build(values, dim, 10)
-    return scene, Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]),
-                         values["density_error_bound"])
+    """A couette scene (tisph/scenes/couette.py) at res 10 built straight into a Solver, without the runner."""
+    scene, values, setup = scene_setup("couette", dim, 10, **overrides)
+    return scene, scene_solver(setup, values)

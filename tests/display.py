@@ -1,6 +1,5 @@
 """A virtual display (Xvfb) for the window tests: `display()` yields the DISPLAY of a private Xvfb server,
-started for the test and stopped after it. Without Xvfb the test is skipped, except on CI (CI set), where
-.ci/run installs it and a missing one is a failure."""
+started for the test and stopped after it. Without Xvfb the test is skipped, except on CI (launch.require)."""
 import contextlib
 import os
 import shutil
@@ -8,7 +7,7 @@ import socket
 import subprocess
 import time
 
-import pytest
+from launch import require
 
 
 def free_display_number() -> int:
@@ -33,10 +32,7 @@ def wait_until_accepting(path: str, server, timeout: float = 10.0):
 
 @contextlib.contextmanager
 def display(size="1280x1024x24"):
-    if shutil.which("Xvfb") is None:
-        if os.environ.get("CI"):
-            pytest.fail("Xvfb is missing on CI (.ci/run installs the xvfb package)")
-        pytest.skip("Xvfb is not installed (apt-get install xvfb)")
+    require(shutil.which("Xvfb") is not None, "Xvfb is not installed (apt-get install xvfb)")
     n = free_display_number()
     # -noreset: Xvfb otherwise resets when its last client leaves, and refuses connections meanwhile (a
     # window reopened at once, as the 3D window does on a restart, then fails to open the display)

@@ -1,25 +1,25 @@
 """Bad input: exit code 2, one line on stderr naming the parameter or option, and nothing written: one table
 of cases (the command line, live files, resume folders), each run in a folder holding an earlier run's files,
-which must stay byte for byte as they were (a fresh --out folder must not appear); the memory estimate."""
+which must stay byte for byte as they were (a fresh --out folder must not appear); the memory estimate.
+
+The table runs through the command line's entry point (cli.main) in this process: the same parsing, checks
+and messages as `python -m tisph run`, without a Taichi import per case. SUBPROCESS_CASES run again as real
+processes, for the exit code and stderr a shell sees."""
+import contextlib
+import io
 import json
 import os
 import re
 import shlex
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from builders import EMPTY_RUNNER
-from launch import tisph
-from tisph import checkpoint
+from launch import tisph_run
+from tisph import checkpoint, cli
 from tisph.params import InputError, parse_res
-
-
-def tisph_run(*args, cwd, timeout=120):
-    return tisph("run", *args, cwd=cwd, timeout=timeout)
-
 
 LIVE_FILES = {"malformed": "Ca = = 1\n", "unknown": "viscosity = 2\n", "structural": "res = 20\n",
               "range": "Ca = -1\n", "type": "Ca = 'high'\n"}
@@ -55,6 +55,9 @@ BAD_INPUTS = {  # name: (arguments; {EARLIER} is an earlier run directory, {TMP}
     "max-steps-zero": (["couette", "--max-steps", "0"], "--max-steps"),
     "frames-negative": (["couette", "--frames", "-1"], "--frames"),
     "output-interval-negative": (["couette", "--output-interval", "-0.1"], "--output-interval"),
+    "output-interval-zero": (["couette", "--output-interval", "0"], "--output-interval 0.0: allowed a positive"),
+    "output-interval-nan": (["couette", "--output-interval", "nan"], "--output-interval nan"),
+    "half-y-in-2d": (["shear_drop", "--set", "half_y=true"], "'half_y' = true: allowed in 3D only"),
     "precision-f16": (["couette", "--precision", "f16"], "--precision"),
     "arch-unknown": (["couette", "--arch", "tpu"], "--arch"),
     "checkpoint-every-zero": (["couette", "--checkpoint-every", "0"], "--checkpoint-every"),
@@ -113,7 +116,23 @@ def files_of(folder: Path) -> dict:
     return {str(p.relative_to(folder)): p.read_bytes() if p.is_file() else None for p in sorted(folder.rglob("*"))}
 
 
-def run_bad_input(root: Path, case: str):
+SUBPROCESS_CASES = ("unknown-scene", "t-end-text", "resume-checkpoint-garbage", "live-out-of-range")
+
+
+def cli_in_process(args, cwd: Path):
+    """cli.main(["run", *args]) with cwd as the working folder: (exit code, stderr); argparse's errors exit
+    through SystemExit, as they do in a process."""
+    err = io.StringIO()
+    with contextlib.chdir(cwd), contextlib.redirect_stderr(err):
+        try:
+            code = cli.main(["run", *args])
+        except SystemExit as stop:
+            code = stop.code
+    return code, err.getvalue()
+
+
+def run_bad_input(root: Path, case: str, subprocess: bool = False):
+    """(exit code, stderr, files before, files after) of one case, in a folder of its own under root."""
     tmp = root / case
     tmp.mkdir()
     (tmp / "a_file").write_text("not a directory\n")
@@ -125,30 +144,32 @@ def run_bad_input(root: Path, case: str):
     if "--out" not in args and "--resume" not in args:
         args += ["--out", str(earlier)]
     before = files_of(tmp)
-    proc = tisph_run(*args, "--quiet", cwd=tmp, timeout=300)
-    return proc, before, files_of(tmp)
+    if subprocess:
+        proc = tisph_run(*args, "--quiet", cwd=tmp, timeout=300)
+        code, stderr = proc.returncode, proc.stderr
+    else:
+        code, stderr = cli_in_process([*args, "--quiet"], tmp)
+    return code, stderr, before, files_of(tmp)
 
 
-@pytest.fixture(scope="module")
-def bad_input_results(tmp_path_factory):
-    """All cases at once, a few subprocesses at a time (most stop in prepare(), before Taichi compiles)."""
-    root = tmp_path_factory.mktemp("bad_input")
-    with ThreadPoolExecutor(max_workers=4) as pool:
-        return dict(zip(BAD_INPUTS, pool.map(lambda c: run_bad_input(root, c), BAD_INPUTS)))
-
-
-def test_bad_input_table_is_large_enough():
-    assert len(BAD_INPUTS) >= 25
+def assert_refused(result, needle):
+    code, stderr, before, after = result
+    assert code == 2, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith("error: ") and needle in lines[0], lines[0]
+    assert after == before  # nothing written, nothing removed, the earlier run untouched
 
 
 @pytest.mark.parametrize("case", BAD_INPUTS)
-def test_bad_input_exits_2_with_one_line_and_leaves_output_intact(bad_input_results, case):
-    proc, before, after = bad_input_results[case]
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("error: ") and BAD_INPUTS[case][1] in lines[0], lines[0]
-    assert after == before  # nothing written, nothing removed, the earlier run untouched
+def test_bad_input_exits_2_with_one_line_and_leaves_output_intact(tmp_path, case):
+    assert_refused(run_bad_input(tmp_path, case), BAD_INPUTS[case][1])
+
+
+@pytest.mark.parametrize("case", SUBPROCESS_CASES)
+def test_bad_input_in_a_process_exits_2_with_one_line(tmp_path, case):
+    """The same cases as `python -m tisph run` processes: an argparse error, a scene, a resume, a live file."""
+    assert_refused(run_bad_input(tmp_path, case, subprocess=True), BAD_INPUTS[case][1])
 
 
 def test_res_400_in_3d_is_refused_by_the_memory_estimate_without_building(tmp_path):

@@ -10,15 +10,11 @@ import numpy as np
 import pytest
 
 from builders import EMPTY_RUNNER, make_solver, two_phase_box
-from launch import run_in_process, tisph
+from launch import run_in_process, tisph_run
 from tisph import checkpoint
 from tisph.params import InputError
 
 COUETTE = ["couette", "--set", "Lz=2", "--no-render", "--quiet"]  # 200 fluid + 60 wall particles
-
-
-def tisph_run(*args, cwd, wait=True, timeout=240):
-    return tisph("run", *args, cwd=cwd, wait=wait, timeout=timeout)
 
 
 def test_runner_state_with_another_version_or_a_missing_entry_is_refused(tmp_path):

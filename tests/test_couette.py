@@ -10,7 +10,7 @@ values with a margin of about 2 (measured values next to each).
 import numpy as np
 import pytest
 
-from builders import couette_solver
+from builders import couette_solver, scene_setup, scene_solver
 from tisph.run import RunRequest, run
 
 T_STARTUP = 0.125
@@ -86,19 +86,14 @@ def test_shear_drop_linear_start_is_the_steady_couette_flow(ti_cpu):
     Re = 1, 50 steps (t = 0.15), relative L2 of u_x - z over |z| > 1.5. Measured: rest 0.37 (the start-up
     transient), linear 3.9e-3 (the drop's disturbance)."""
     from tisph.model import FLUID
-    from tisph.numerics import derive
-    from tisph.scenes import SCENES
-    from tisph.solver import Solver
 
-    scene = SCENES["shear_drop"]
     errors = {}
     for start in ("linear", "rest"):
-        values = scene.resolve({"initial_flow": start, "Lx": "3"})
-        st = scene.build(values, 2, 5)
+        _, values, st = scene_setup("shear_drop", 2, 5, initial_flow=start, Lx="3")
         fluid = st.kind == FLUID
         if start == "linear":
             assert np.array_equal(st.v[fluid, 0], st.x[fluid, 1]) and not st.v[:, 1].any()
-        sim = Solver(st, derive(st), values["density_error_bound"])
+        sim = scene_solver(st, values)
         for _ in range(50):
             sim.step()
         snap = sim.snapshot()

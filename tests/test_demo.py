@@ -1,27 +1,27 @@
 """demos/shear_drop.py, run as a user runs it (a subprocess, headless), shortened to a few frames."""
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
 import pytest
+import pyvista as pv
 
+from launch import ROOT, python
+from pictures import not_blank
 from tisph import render
 from tisph.vtk import read_pvd
 
-ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "demos" / "shear_drop.py"
 FRAMES = 3
 
 
+def run_demo(name, *args, timeout=300):
+    """demos/NAME.py ARGS as a user runs it, headless (no DISPLAY)."""
+    return python(ROOT / "demos" / f"{name}.py", *args, timeout=timeout, headless=True)
+
+
 def demo(*args, timeout=300):
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "TI_SKIP_VERSION_CHECK": "ON", "MPLBACKEND": "Agg"}
-    env.pop("DISPLAY", None)
-    return subprocess.run([sys.executable, str(DEMO), *args], capture_output=True, text=True, env=env,
-                          timeout=timeout)
+    return run_demo("shear_drop", *args, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +97,6 @@ def test_demo_movie_has_one_frame_per_png(run_dir):
 
 
 def test_demo_vtk_series_loads_with_the_fields(run_dir):
-    pv = pytest.importorskip("pyvista")
     series = read_pvd(run_dir / "particles.pvd")
     times = [t for t, _ in series]
     assert len(series) == FRAMES and times[0] == 0 and np.all(np.diff(times) > 0)
@@ -139,18 +138,7 @@ TEACHING = {  # demo: (extra arguments, files it must write, the movie's frame c
 }
 
 
-def run_demo(name, *args, timeout=300):
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "TI_SKIP_VERSION_CHECK": "ON", "MPLBACKEND": "Agg"}
-    env.pop("DISPLAY", None)
-    return subprocess.run([sys.executable, str(ROOT / "demos" / f"{name}.py"), *args], capture_output=True,
-                          text=True, env=env, timeout=timeout)
-
-
-def not_blank(pixels):
-    pixels = np.asarray(pixels)[..., :3]
-    return pixels.std() > 20 and len(np.unique(pixels.reshape(-1, 3), axis=0)) > 20
-
-
+@pytest.mark.slow
 @pytest.mark.parametrize("name", TEACHING)
 def test_teaching_demo_writes_a_movie_and_plots(name, tmp_path):
     extra, files, n_frames = TEACHING[name]
@@ -172,6 +160,7 @@ def test_teaching_demo_writes_a_movie_and_plots(name, tmp_path):
         assert set(result) == {"couette", "static_drop"} and np.isfinite(result["static_drop"]["laplace_dp"])
 
 
+@pytest.mark.slow
 def test_teaching_demos_help_and_bad_input():
     for name in TEACHING:
         helped = run_demo(name, "--help", timeout=60)

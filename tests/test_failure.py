@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import tisph.run
-from builders import couette_solver, make_solver, two_phase_box
+from builders import couette_solver, make_solver, scene_setup, scene_solver, two_phase_box
 from tisph.model import FLUID
 from tisph.solver import GAMMA_CHECK_EVERY, NumericalFailure, Solver
 
@@ -103,14 +103,8 @@ def test_density_check_names_the_bound(ti_cpu):
 
 
 def test_negative_surfactant_is_caught(ti_cpu):
-    from tisph.numerics import derive
-    from tisph.scenes import SCENES
-    from tisph.solver import Solver
-
-    scene = SCENES["surfactant_diffusion"]
-    values = scene.resolve({"amplitude": "0"})
-    setup = scene.build(values, 2, 10)
-    sim = Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]), 0.1)
+    _, values, setup = scene_setup("surfactant_diffusion", 2, 10, amplitude="0")
+    sim = scene_solver(setup, values, density_error_bound=0.1)
     for _ in range(GAMMA_CHECK_EVERY - 1):
         sim.step()  # a healthy state passes the check
     mass = sim.surfactant.mass.to_numpy()

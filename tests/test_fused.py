@@ -6,15 +6,18 @@ exchange, sub-steps, the bulk limiter)."""
 import numpy as np
 import pytest
 
+from builders import scene_solver
 from tisph.run import RunRequest, prepare
-from tisph.solver import Solver, init_taichi
+from tisph.solver import init_taichi
 
+SLOW = pytest.mark.slow  # the fast tier keeps one case: the static drop (walls off, surface tension on)
 CASES = [  # (preset or scene, dim, res, steps, overrides)
-    ("fig2-surfactant", 2, 6, 60, {}),
-    ("dilution", 2, 5, 30, {}),
-    ("fig2-surfactant", 3, 3, 6, {"half_y": "true"}),
-    ("static_drop", 2, 6, 60, {}),
-    ("fig7-tipstreaming", 2, 6, 40, {"soluble_in": "both", "Bi": "20", "Pe_b": "0.3", "adsorption_depth": "20"}),
+    pytest.param("fig2-surfactant", 2, 6, 60, {}, marks=SLOW, id="fig2-surfactant-2d"),
+    pytest.param("dilution", 2, 5, 30, {}, marks=SLOW, id="dilution-2d"),
+    pytest.param("fig2-surfactant", 3, 3, 6, {"half_y": "true"}, marks=SLOW, id="fig2-surfactant-3d"),
+    pytest.param("static_drop", 2, 6, 60, {}, id="static_drop-2d"),
+    pytest.param("fig7-tipstreaming", 2, 6, 40, {"soluble_in": "both", "Bi": "20", "Pe_b": "0.3",
+                                                 "adsorption_depth": "20"}, marks=SLOW, id="fig7-tipstreaming-2d"),
 ]
 
 
@@ -23,8 +26,7 @@ def final_state(name, dim, res, steps, overrides, fused):
     prep = prepare(RunRequest(scene=None if preset else name, preset=preset, dim=dim, res=res, out="unused",
                               overrides=dict(overrides)))
     init_taichi("cpu", "f64")
-    sim = Solver(prep.setup, prep.numerics, prep.values["density_error_bound"], prep.values["curvature"],
-                 fused=fused)
+    sim = scene_solver(prep.setup, prep.values, fused=fused)
     substeps = []
     for _ in range(steps):
         dt = sim.step()
@@ -33,11 +35,12 @@ def final_state(name, dim, res, steps, overrides, fused):
     return sim.state(), substeps
 
 
-@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-{c[1]}d" for c in CASES])
-def test_fused_step_is_bitwise_the_staged_step(case):
+@pytest.mark.parametrize("name, dim, res, steps, overrides", CASES)
+def test_fused_step_is_bitwise_the_staged_step(name, dim, res, steps, overrides):
+    case = (name, dim, res, steps, overrides)
     staged, substeps = final_state(*case, fused=False)
     fused, _ = final_state(*case, fused=True)
-    if case[0] in ("dilution", "fig7-tipstreaming"):
+    if name in ("dilution", "fig7-tipstreaming"):
         assert min(substeps) > 1  # the branch where Python takes the sub-steps after the first
     for key in staged:
         assert np.array_equal(staged[key], fused[key]), key

@@ -5,13 +5,12 @@ PYTHONPATH makes any import of them fail, so the --no-render runs and the campai
 """
 import json
 import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from launch import ENV, ROOT, python
+from pictures import not_blank
+
 SCRIPT = ROOT / "benchmarks" / "gpu_campaign.py"
 CASES = ("fig2-clean", "fig2-surfactant", "fig7-tipstreaming")
 
@@ -21,10 +20,8 @@ def campaign(tmp_path, *args, timeout=150):
     for name in ("pyvista", "vtk"):
         (blocked / name).mkdir(parents=True, exist_ok=True)
         (blocked / name / "__init__.py").write_text(f"raise ImportError('{name} is not on the device machine')\n")
-    env = {**os.environ, "TI_SKIP_VERSION_CHECK": "ON", "TI_CPU_MAX_NUM_THREADS": "1", "MPLBACKEND": "Agg",
-           "PYTHONPATH": os.pathsep.join(p for p in (str(blocked), str(ROOT), os.environ.get("PYTHONPATH")) if p)}
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, env=env, cwd=ROOT,
-                          timeout=timeout)
+    env = dict(ENV, TI_CPU_MAX_NUM_THREADS="1", PYTHONPATH=str(blocked) + os.pathsep + ENV["PYTHONPATH"])
+    return python(SCRIPT, *args, env=env, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +32,7 @@ def dry_run(tmp_path_factory):
     return tmp / "out", json.loads((tmp / "out" / "campaign.json").read_text()), done.stdout
 
 
+@pytest.mark.slow
 def test_dry_run_records_every_stage(dry_run):
     out, record, _ = dry_run
     for key in ("command", "commit", "source_sha256", "arch", "device", "tiny", "budget_s", "wall_s", "plans",
@@ -55,16 +53,18 @@ def test_dry_run_records_every_stage(dry_run):
     assert "initial" in record["plans"] and len(record["plans"]) == 1 + len(CASES)  # re-planned before each case
 
 
+@pytest.mark.slow
 def test_dry_run_writes_tables_and_pictures(dry_run):
     out, _, stdout = dry_run
     md = (out / "campaign.md").read_text()
     assert "## Throughput" in md and "## Paper cases" in md and all(c in md for c in CASES)
     for name in ("throughput.png", "cases.png", "final_states.png"):
-        assert (out / name).stat().st_size > 1000, name
+        assert not_blank(out / name), name
     assert len(list(out.iterdir())) <= 8  # what a device's $OUT sends back
     assert "gpu_campaign plan" in stdout
 
 
+@pytest.mark.slow
 def test_case_past_its_timeout_is_reported_with_its_diagnostics(tmp_path):
     done = campaign(tmp_path, "--arch", "cpu", "--tiny", "--cases", "fig2-clean", "--sizes", "0", "--t-end", "5",
                     "--case-timeout-s", "12", "--out", str(tmp_path / "out"), "--work", str(tmp_path / "work"))
@@ -97,6 +97,7 @@ def test_tiny_budget_drops_cases(tmp_path):
     assert len(cases(tight.stdout)) == 3 and all("dropped" in line for line in cases(tight.stdout))
 
 
+@pytest.mark.slow
 def test_map_stage_runs_a_sweep_spec_and_returns_its_map(tmp_path):
     """--map SPEC (stage 4) alone: the sweep's cases run in the work folder, the record carries their rows with
     a regime each, and map.png comes back in --out; also planned with an estimate per case."""
@@ -115,5 +116,5 @@ def test_map_stage_runs_a_sweep_spec_and_returns_its_map(tmp_path):
     rows = record["map"]["rows"]
     assert [r["case"] for r in rows] == ["Pe_s=1", "Pe_s=100"] and not record["map"]["timed_out"]
     assert all(r["status"] == "ok" and r["regime"] == "steady" for r in rows)
-    assert (tmp_path / "out" / "map.png").stat().st_size > 1000
+    assert not_blank(tmp_path / "out" / "map.png")
     assert "## Map" in (tmp_path / "out" / "campaign.md").read_text()

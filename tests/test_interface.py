@@ -214,11 +214,12 @@ def test_surface_force_momentum():
 # ---- 6. the reference of the oscillating drop ------------------------------------------------------------
 
 def test_viscous_capillary_mode_limits():
+    """capillary_mode_2d against its two analytic limits. Between them (e.g. La = 1000, the oscillating_drop
+    default) no closed form exists: there the SPH run is the independent check (validate's oscillating-drop-2d
+    row, README Validation), so no number of the function's own output is pinned here."""
     w0 = math.sqrt(6.0 / 2.0)
     s = capillary_mode_2d(2, 1.0, 1.0, 1e-7, 1e-7)
     assert abs(s.imag / w0 - 1) < 1e-3 and -s.real < 1e-3  # nearly inviscid: Lamb
     nu = 1e-3
     s = capillary_mode_2d(2, 1.0, 1e-6, nu, 1e-9)  # free drop: gamma -> 2 n (n - 1) nu = 4 nu
     assert abs(-s.real / (4 * nu) - 1) < 0.03 and abs(s.imag / math.sqrt(6.0) - 1) < 1e-3
-    s = capillary_mode_2d(2, 1.0, 1.0, 1e-3**0.5, 1e-3**0.5)  # La = 1000, the oscillating_drop default
-    assert abs(s.imag - 1.56565) < 1e-4 and abs(-s.real - 0.19745) < 1e-4

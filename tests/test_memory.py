@@ -81,7 +81,7 @@ def test_bytes_per_particle_match_the_solver_fields(monkeypatch, name, dim, res,
     """The fields rows of TABLE are the per-particle fields a real Solver allocates, byte for byte; the cell
     tables stay below their row; the whole estimate is the fields plus the numpy part. The solver's kernels
     are not needed for its allocations, so they are skipped (no compilation: the test takes seconds)."""
-    from tisph.numerics import derive
+    from builders import scene_solver
     from tisph.soluble import BulkTerms
     from tisph.solver import Solver, init_taichi
     from tisph.surfactant import SurfactantTerms
@@ -94,7 +94,7 @@ def test_bytes_per_particle_match_the_solver_fields(monkeypatch, name, dim, res,
     scene = SCENES[name]
     values = scene.resolve(overrides)
     setup = scene.build(values, dim, res)
-    sim = Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]))
+    sim = scene_solver(setup, values)
     n = sim.n
     assert (sim.surface_tension, sim.has_surfactant, sim.has_bulk) == (st, sf, sb) == scene.interface_options(values)
     grid = sim.grid
@@ -113,18 +113,34 @@ def test_bytes_per_particle_match_the_solver_fields(monkeypatch, name, dim, res,
     assert est.host - memory.PROCESS_BYTES == pytest.approx(n * table_bytes(dim, precision, 0, st, sf, sb, "host"))
 
 
+def lattice_neighbours(dim: int, radius: float) -> int:
+    """Sites of the unit lattice at distance 0 < r < radius from a site, counted one by one."""
+    axis = np.arange(-math.ceil(radius), math.ceil(radius) + 1)
+    r = np.linalg.norm(np.stack(np.meshgrid(*([axis] * dim)), -1).reshape(-1, dim), axis=1)
+    return int(np.sum((r > 0) & (r < radius)))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("support", [2.0, 3.0, 4.5])  # Wendland at h = dx; quintic at h = dx and 1.5 dx
+def test_row_capacity_holds_twice_the_lattice_neighbours(dim, support):
+    """The neighbour rows have room for twice the neighbours of a lattice particle (counted here site by site:
+    24 in 2D and 92 in 3D at a 3 dx support), so a compression far beyond the density bound still fits."""
+    assert memory.row_capacity(dim, support * 0.1, 0.1) >= 2 * lattice_neighbours(dim, support)
+
+
 def test_per_particle_sizes():
-    """The neighbour table dominates: 3D f64 with surface tension ~1.7 kB per particle, 2D ~0.87 kB; f32 and
-    no surface tension need less."""
-    def per(dim, precision="f64", st=True, sf=False):
+    """The neighbour table (capacity x int32) is most of the per-particle fields in 3D (968 of 1300 bytes at
+    f64 with surface tension) and half of them in 2D (288 of 548); f32, no surface tension and no surfactant
+    need less (TABLE itself is checked against a real Solver's fields above)."""
+    def per(dim, precision="f64", st=True, sf=False, part="both"):
         dx = 0.1
         cap = memory.row_capacity(dim, 3.0 * dx, dx)
         b = memory.bytes_per_particle(dim, precision, cap, 3.0, st, sf)
-        return b["fields"] + b["host"]
+        return b["fields"] + b["host"] if part == "both" else b[part]
 
-    assert memory.row_capacity(2, 0.3, 0.1) == 72 and memory.row_capacity(3, 0.3, 0.1) == 242
-    assert 1600 < per(3) < 1800 and 800 < per(2) < 950
-    assert per(3, "f32") < per(3) and per(3, st=False) < per(3) < per(3, sf=True)
+    entries = {dim: 4 * memory.row_capacity(dim, 0.3, 0.1) for dim in (2, 3)}
+    assert entries[3] > 0.7 * per(3, part="fields") and entries[2] > 0.5 * per(2, part="fields")
+    assert per(3, "f32") < per(3) and per(3, st=False) < per(3) < per(3, sf=True) and per(2) < per(3)
 
 
 def test_res_400_in_3d_is_refused_with_the_estimate_and_the_memory():

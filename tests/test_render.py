@@ -2,6 +2,7 @@
 import imageio.v3 as iio
 import numpy as np
 import pytest
+import pyvista as pv
 
 from tisph import render
 from tisph.movie import FrameWriter, picture, write_gif
@@ -146,7 +147,6 @@ def test_png_series_to_gif(tmp_path):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_vtp_and_pvd_load_back_with_the_fields(tmp_path, dim):
-    pv = pytest.importorskip("pyvista")
     snap = snapshot(dim=dim, gamma=True)
     write_vtp(snap, tmp_path / "a.vtp")
     write_pvd(tmp_path / "s.pvd", [(0.5, "a.vtp")])

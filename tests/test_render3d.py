@@ -6,6 +6,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from pictures import not_blank
 from tisph import movie, render, render3d
 from tisph.movie import FrameWriter
 
@@ -160,9 +161,10 @@ def test_frame_writer_uses_the_3d_frames_for_3d_runs(tmp_path):
     print(f"\nFrameWriter, 3D: {per_frame:.2f} s per frame (PNG and mp4 included)")
     assert isinstance(writer.painter, render3d.Frame3DPainter) and writer.painter.half_y
     done = writer.finish()
-    assert done["frames"] == 2 and (tmp_path / "movie.mp4").stat().st_size > 0
+    movie_frames = iio.imread(tmp_path / "movie.mp4", index=...)
+    assert done["frames"] == 2 and movie_frames.shape[0] == 2 and not_blank(movie_frames[-1])
     first = iio.imread(tmp_path / "frames" / "frame_0000.png")
-    assert first.shape[:2] == (render3d.FRAME_PX[1], render3d.FRAME_PX[0])
+    assert first.shape[:2] == (render3d.FRAME_PX[1], render3d.FRAME_PX[0]) and not_blank(first)
 
 
 def test_final_picture_of_a_3d_run_is_the_3d_frame(tmp_path):

@@ -1,11 +1,14 @@
 """A sample of the stability matrix (benchmarks/stability.py --quick) through the sweep engine."""
 import json
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+import pytest
+
+from launch import ROOT
+from pictures import not_blank
 
 
+@pytest.mark.slow
 def test_stress_matrix_sample(tmp_path):
     """benchmarks/stability.py --quick: sweeps/stability-quick.toml through the sweep engine (one case stable,
     one the density check stops, one with surfactant), each case's folder read back into stability.json/.png."""
@@ -15,7 +18,7 @@ def test_stress_matrix_sample(tmp_path):
     committed = (stability.RESULTS / "stability.json").read_bytes()
     assert stability.main(["--quick", "--out", str(tmp_path)]) == 0
     assert (stability.RESULTS / "stability.json").read_bytes() == committed  # a quick run writes under --out
-    assert (tmp_path / "stability.png").stat().st_size > 0
+    assert not_blank(tmp_path / "stability.png")
     record = json.loads((tmp_path / "stability.json").read_text())  # written with allow_nan=False: no NaN
     results = record["cases"]
     assert record["specs"]["stability-quick"]["cases"] == len(results) == 3

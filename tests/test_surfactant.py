@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from builders import disturb_shear_drop
+from builders import disturb_shear_drop, record, scene_setup, scene_solver
 from tisph.model import FLUID
 from tisph.numerics import derive
 from tisph.params import InputError
 from tisph.scenes import SCENES
 from tisph.scenes.surfactant_params import surfactant_model
-from tisph.solver import Solver
+from tisph.solver import Solver, init_taichi
 from tisph.surfactant import LANGMUIR_GUARD, SurfactantModel, SurfactantTerms
 
 # the per-stage launchers; a fused step (Solver._cycle) compiles the passes into one kernel, tests/test_fused.py
@@ -28,9 +28,7 @@ RES_2D = 10
 # ---- helpers ---------------------------------------------------------------------------------------
 def drop_2d(overrides=None, res=RES_2D):
     """The surfactant_diffusion drop (R = 1, box 4, periodic, at rest): scene, values, setup."""
-    scene = SCENES["surfactant_diffusion"]
-    values = scene.resolve(overrides or {})
-    return scene, values, scene.build(values, 2, res)
+    return scene_setup("surfactant_diffusion", 2, res, **(overrides or {}))
 
 
 def paper_isotherm(setup):
@@ -150,22 +148,21 @@ def test_conservation_3d_shear_half_box(ti_cpu):
     mirror pairs and the walls. Measured: f64 relative change -4.4e-16; 41 particles left and 39 entered the
     band (593 at the start)."""
     rng = np.random.default_rng(3)
-    scene = SCENES["shear_drop"]
-    values = scene.resolve(dict(gamma0=1.0, Lx=3.0, Ly=3.2, Lz=3.0, half_y=True))
-    st = scene.build(values, 3, 5)
+    _, _, st = scene_setup("shear_drop", 3, 5, gamma0=1.0, Lx=3.0, Ly=3.2, Lz=3.0, half_y=True)
     assert st.axes == ("periodic", "mirror", "wall") and st.box_lo[1] == 0.0
     disturb_shear_drop(st, rng)
     sim = solver(st)
     assert sim.grid.mirror_axis == 1 and sim.surfactant.marangoni and sim.surfactant.coef[None].beta > 0
-    start = sim.measure()
+    start, m_start = sim.measure(), sim.snapshot()["surfactant_mass"]
     band, gamma_lowest = run_tracked(sim, 100)
-    end = sim.measure()
+    end, m_end = sim.measure(), sim.snapshot()["surfactant_mass"]
     drift = end["surfactant_mass"] / start["surfactant_mass"] - 1.0
     print(f"3D: sum m_s rel change {drift:.2e}; band: {band.start.sum()} at start, {band.left.sum()} left, "
           f"{band.entered.sum()} entered; stranded {end['surfactant_stranded']:.3g}")
     assert abs(drift) <= 1e-12
     assert band.left.sum() >= 5 and band.entered.sum() >= 3
-    assert end["gamma_max"] - end["gamma_min"] != pytest.approx(start["gamma_max"] - start["gamma_min"])
+    changed = np.abs(m_end - m_start)[band.start] > 0.01 * np.abs(m_start[band.start]).mean()
+    assert changed.mean() > 0.5  # the fluxes were busy: measured 79 % of the band moved m_s by > 1 % of its mean
     assert gamma_lowest >= 0.0
 
 
@@ -176,17 +173,7 @@ def test_diffusion_decay_rate(ti_cpu):
     Mass drift 4e-16."""
     scene, values, st = drop_2d()
     sim = solver(st, values["density_error_bound"])
-    history = []
-
-    def row():
-        history.append({"t": sim.t, **sim.measure(), **scene.columns(sim, values, sim.snapshot())})
-
-    row()
-    while sim.t < 0.25 - 1e-12:
-        sim.step()
-        if sim.steps % 10 == 0:
-            row()
-    out = scene.metrics(sim, values, history)
+    history, out = record(scene, values, sim, 0.25)
     print(f"decay rate {out['decay_rate']:.5g} (exact {out['decay_rate_exact']:g}), rel error "
           f"{out['decay_rate_rel_error']:.2e}, mass drift {out['surfactant_mass_rel_drift']:.1e}")
     assert history[-1]["mode_amplitude"] < 0.5 * history[0]["mode_amplitude"]
@@ -203,13 +190,7 @@ def test_diffusion_in_substeps(ti_cpu):
     dt = sim.next_dt()
     assert sim.numerics.surfactant_substeps(dt) == 10
     assert dt == pytest.approx(sim.numerics.dt_cfl0, rel=1e-12)  # the fluid step no longer pays for diffusion
-    history = []
-    while True:
-        history.append({"t": sim.t, **sim.measure(), **scene.columns(sim, values, sim.snapshot())})
-        if sim.t >= 0.05 - 1e-12:
-            break
-        sim.step()
-    out = scene.metrics(sim, values, history)
+    _, out = record(scene, values, sim, 0.05, every=1)
     print(f"{sim.steps} steps: decay rate {out['decay_rate']:.5g} (exact {out['decay_rate_exact']:g}), rel error "
           f"{out['decay_rate_rel_error']:.2e}, mass drift {out['surfactant_mass_rel_drift']:.1e}")
     assert out["decay_rate_exact"] == pytest.approx(20.0)
@@ -357,7 +338,7 @@ def test_uniform_gamma_static_drop(ti_cpu):
     spread = g.max() - g.min()
     end = sim.measure()
 
-    ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, log_level=ti.WARN)  # fresh runtime
+    init_taichi("cpu", "f64")  # fresh runtime
     _, _, clean = drop_2d(dict(Pe_s=10.0, amplitude=0.0))
     clean.surfactant = None
     sim_c, speed_c = _rest_run(clean, 200)
@@ -455,13 +436,11 @@ def test_clean_run_launches_no_surfactant_kernel(ti_cpu):
     kernels and no surfactant one. The positive side is in test_uniform_gamma_static_drop."""
     from tisph.interface import InterfaceTerms
 
-    scene = SCENES["shear_drop"]
-    values = scene.resolve(dict(Lx=3.0, Lz=3.0))
-    st = scene.build(values, 2, 5)
+    _, values, st = scene_setup("shear_drop", 2, 5, Lx=3.0, Lz=3.0)
     assert st.surfactant is None
     for fused in (True, False):
-        ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, log_level=ti.WARN)  # empties the record
-        sim = Solver(st, derive(st), values["density_error_bound"], fused=fused)
+        init_taichi("cpu", "f64")  # a fresh runtime empties the record
+        sim = scene_solver(st, values, fused=fused)
         for _ in range(3):
             sim.step()
         sim.measure()
@@ -499,7 +478,7 @@ def test_mirror_half_box_matches_full_box(ti_cpu):
                                gamma_init=gamma[:k], box_lo=np.array([-2.0, 0.0]), axes=("periodic", "mirror"))
     results = []
     for st in (full, half):
-        ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, log_level=ti.WARN)
+        init_taichi("cpu", "f64")
         sim = solver(st)
         m0 = sim.measure()["surfactant_mass"]
         for _ in range(30):

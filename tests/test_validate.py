@@ -2,14 +2,14 @@
 or a failed run makes the command exit 1."""
 import json
 import shlex
-from pathlib import Path
+
+import pytest
 
 import tisph.validate as validate
-from launch import tisph
-
-ROOT = Path(__file__).resolve().parent.parent
+from launch import ROOT, tisph
 
 
+@pytest.mark.slow
 def test_quick_table_within_bounds(tmp_path):
     """The quick validation table (coarse, short runs of every row) passes, and writes its JSON and table."""
     proc = tisph("validate", "--quick", "--out", tmp_path, timeout=1800)

@@ -21,42 +21,24 @@ test_taichi_spirv_f64_layout is the reproducer; it fails once a Taichi upgrade f
 Without a Vulkan device these tests are skipped, except on CI (CI set), where that is a failure.
 """
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from launch import tisph
+from launch import python, require, tisph
 from tisph.render import read_diagnostics
 
-ROOT = Path(__file__).resolve().parents[1]
 NO_DEVICE = "no Vulkan device: apt-get install mesa-vulkan-drivers libvulkan1"
 BACKEND = {"vulkan": "vulkan", "cpu": "x64"}  # the arch Taichi reports having started
-
-
-def _env():
-    return dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
-                TI_SKIP_VERSION_CHECK="ON")
-
-
-def _python(code: str, timeout=120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=_env(), capture_output=True, text=True,
-                          timeout=timeout)
 
 
 @pytest.fixture(scope="module")
 def vulkan():
     """A Vulkan device Taichi really starts on: ti.init(arch=ti.vulkan) falls back to the CPU silently, so the
     probe prints the arch init_taichi reports, in a subprocess of its own."""
-    probe = _python("from tisph.solver import init_taichi; print(init_taichi('vulkan', 'f32'))")
+    probe = python("-c", "from tisph.solver import init_taichi; print(init_taichi('vulkan', 'f32'))", timeout=120)
     words = probe.stdout.split()
-    if probe.returncode != 0 or not words or words[-1] != "vulkan":
-        if os.environ.get("CI", "").lower() not in ("", "0", "false"):
-            pytest.fail(NO_DEVICE, pytrace=False)
-        pytest.skip(NO_DEVICE)
+    require(probe.returncode == 0 and words and words[-1] == "vulkan", NO_DEVICE)
 
 
 def tisph_run(tmp_path, arch, args, precision=None):
@@ -83,6 +65,7 @@ def rel(a, b):
     return abs(a - b) / abs(b)
 
 
+@pytest.mark.slow
 def test_static_drop_2d_laplace_jump(vulkan, tmp_path):
     """2D static drop, R/dx = 10, t = 0.5 (202 steps), the Laplace jump averaged over the second half.
     Measured: vulkan 0.993501, cpu 0.993501 (relative difference 5.6e-7), error -0.65 % on both."""
@@ -94,6 +77,7 @@ def test_static_drop_2d_laplace_jump(vulkan, tmp_path):
     assert rel(vk_rows["kinetic_energy"][-1], cpu_rows["kinetic_energy"][-1]) < 1e-4  # measured 1.6e-6
 
 
+@pytest.mark.slow
 def test_shear_drop_2d_deformation(vulkan, tmp_path):
     """2D clean drop in shear (Ca = 0.2, Re = 1), res 5 in a 4 x 3 box, t = 0.5 (237 steps): Taylor
     deformation D. Measured: vulkan 0.1043623, cpu 0.1043622 (relative difference 6.2e-7)."""
@@ -105,6 +89,7 @@ def test_shear_drop_2d_deformation(vulkan, tmp_path):
     assert rel(vk_rows["drop_volume"][-1], cpu_rows["drop_volume"][-1]) < 1e-5  # measured 7.6e-8
 
 
+@pytest.mark.slow
 def test_surfactant_3d_half_box_mass(vulkan, tmp_path):
     """3D surfactant drop in shear (preset fig2-surfactant), half box (mirror at y = 0), res 4, t = 0.05 (32
     steps, 4096 fluid particles): sum m_s is conserved to f32 round-off. Measured over the 33 rows: vulkan's
@@ -160,7 +145,6 @@ def test_taichi_spirv_f64_layout(vulkan, tmp_path):
     fixed: run tisph on vulkan in f64 and revisit the refusal in tisph/run.py prepare()."""
     script = tmp_path / "repro.py"  # a file: Taichi reads the kernels' source
     script.write_text(LAYOUT_REPRO)
-    proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=_env(), capture_output=True, text=True,
-                          timeout=120)
+    proc = python(script, cwd=tmp_path, timeout=120)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert proc.stdout.split()[-3:] == ["vulkan", "12", "0x12345678"], proc.stdout

@@ -164,6 +164,7 @@ def test_bad_gui_options_are_one_line(tmp_path, monkeypatch, capsys):
         assert not out.exists()
 
 
+@pytest.mark.slow
 def test_window_2d_draws_gamma_colours(tmp_path):
     with display() as name:
         out = tmp_path / "w"

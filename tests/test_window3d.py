@@ -17,15 +17,12 @@ ti.ui.Window then raises 'Vulkan must be available for GGUI' (measured).
 Without a Vulkan device or Xvfb the window tests are skipped, except on CI (CI set), where that is a failure.
 """
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from display import display
-from launch import ENV
+from launch import ENV, python, require
 from tisph.params import InputError
 from tisph.screen import PHASE_RGB, colour_table
 from tisph.window3d import NO_VULKAN, SIZE, check_vulkan
@@ -34,23 +31,12 @@ ARGS = ["--preset", "fig2-surfactant", "--dim", "3", "--res", "4", "--quiet"]
 NO_DEVICE = "no Vulkan device for GGUI: apt-get install mesa-vulkan-drivers libvulkan1"
 
 
-def on_ci() -> bool:
-    return os.environ.get("CI", "").lower() not in ("", "0", "false")
-
-
 @pytest.fixture(scope="module")
 def vulkan():
     try:
         check_vulkan()
     except InputError:
-        if on_ci():
-            pytest.fail(NO_DEVICE, pytrace=False)
-        pytest.skip(NO_DEVICE)
-
-
-def python(args, env, cwd, timeout=300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=timeout)
+        require(False, NO_DEVICE)
 
 
 def matches(pixels: np.ndarray, rgb) -> np.ndarray:
@@ -83,11 +69,12 @@ def check_picture(path):
     assert orange > 0.01
 
 
+@pytest.mark.slow
 def test_3d_window_draws_the_gamma_colours(vulkan, tmp_path):
     out = tmp_path / "out"
     with display() as screen:
-        proc = python(["-m", "tisph", "run", *ARGS, "--gui", "--gui-frames", "5", "--out", out],
-                      dict(ENV, DISPLAY=screen), tmp_path)
+        proc = python("-m", "tisph", "run", *ARGS, "--gui", "--gui-frames", "5", "--out", out,
+                      env=dict(ENV, DISPLAY=screen), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads((out / "summary.json").read_text())["status"] == "closed"
     check_picture(out / "window.png")
@@ -121,6 +108,7 @@ sys.exit(cli.main(["run", *sys.argv[2:], "--gui", "--gui-frames", "4", "--out", 
 """
 
 
+@pytest.mark.slow
 def test_3d_window_after_a_restart(vulkan, tmp_path):
     """r at the second frame: a second run in the same folder (a fresh Taichi runtime), which the window draws;
     image() (what the movie recorder takes) is the frame saved as window.png, top row first."""
@@ -128,7 +116,7 @@ def test_3d_window_after_a_restart(vulkan, tmp_path):
 
     out = tmp_path / "out"
     with display() as screen:
-        proc = python(["-c", RESTART, out, *ARGS], dict(ENV, DISPLAY=screen), tmp_path)
+        proc = python("-c", RESTART, out, *ARGS, env=dict(ENV, DISPLAY=screen), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert [line for line in proc.stdout.splitlines() if line.startswith("attached")] == ["attached 1", "attached 2"]
     assert json.loads((out / "summary.json").read_text())["status"] == "closed"
@@ -142,7 +130,7 @@ def test_3d_window_without_vulkan_is_one_line(tmp_path):
     missing = str(tmp_path / "no_such_icd.json")
     env.update(VK_ICD_FILENAMES=missing, VK_DRIVER_FILES=missing, DISPLAY=env.get("DISPLAY") or ":0")
     out = tmp_path / "out"
-    proc = python(["-m", "tisph", "run", *ARGS, "--gui", "--out", out], env, tmp_path, timeout=120)
+    proc = python("-m", "tisph", "run", *ARGS, "--gui", "--out", out, env=env, cwd=tmp_path, timeout=120)
     assert proc.returncode == 2, proc.stderr[-3000:]
     lines = proc.stderr.strip().splitlines()
     assert lines == [f"error: {NO_VULKAN}"], lines

@@ -129,8 +129,8 @@ def prepare(request: RunRequest) -> Prepared:
         raise InputError(f"--max-steps {req.max_steps}: allowed a whole number >= 1")
     if not isinstance(req.frames, int) or req.frames < 0:
         raise InputError(f"--frames {req.frames}: allowed a whole number >= 0")
-    req.output_interval = req.output_interval or req.t_end / 100
-    if not req.output_interval > 0:
+    req.output_interval = req.t_end / 100 if req.output_interval is None else req.output_interval
+    if not 0 < req.output_interval < float("inf"):
         raise InputError(f"--output-interval {req.output_interval}: allowed a positive time")
     check_checkpoint_options(req)
     if req.gui_frames is not None and (not req.gui or not isinstance(req.gui_frames, int) or req.gui_frames < 1):

@@ -56,6 +56,8 @@ class ShearDrop(Scene):
         dx = 1.0 / res
         lo, hi = box_bounds(values, dim)
         axes = shear_box_axes(values, dim)
+        if values["half_y"] and dim == 2:
+            raise InputError("parameter 'half_y' = true: allowed in 3D only (a 2D run is the x-z plane, it has no y)")
         if values["half_y"] and dim == 3:
             if values["y_boundary"] != "mirror":
                 raise InputError("parameter 'half_y' = true needs 'y_boundary' = mirror")
