@@ -100,6 +100,29 @@ def test_resume_to_a_later_end_time(tmp_path):
     assert float(rows2[-1]["t"]) >= 0.04 - 1e-12
 
 
+def test_wall_clock_trigger_writes_checkpoints_while_running(tmp_path, monkeypatch):
+    """--checkpoint-seconds S: a checkpoint whenever S seconds of wall clock passed since the last one. The
+    clock is replaced by one that advances 0.3 s per reading (the schedule reads it once a step), so with S = 1
+    a checkpoint falls every 4th step: the steps saved are 4, 8, 12, ... and the run's end, and the file on disk
+    is the end's."""
+    from tisph import run as runner
+
+    clock = iter(0.3 * k for k in range(10**6))
+    monkeypatch.setattr(checkpoint.time, "monotonic", lambda: next(clock))
+    saved = []
+    save = runner.Runner.save_checkpoint
+
+    def counted(self):
+        saved.append(self.sim.steps)
+        save(self)
+
+    monkeypatch.setattr(runner.Runner, "save_checkpoint", counted)
+    out = tmp_path / "run"
+    assert run_in_process(*COUETTE, "--max-steps", "14", "--checkpoint-seconds", "1", "--out", out) == 0
+    assert saved == [4, 8, 12, 14]
+    assert int(np.load(out / checkpoint.NAME)["solver.steps"]) == 14
+
+
 # ---- signals --------------------------------------------------------------------------------------------
 def wait_for_rows(path: Path, rows: int, proc, timeout=180):
     end = time.monotonic() + timeout

@@ -30,6 +30,30 @@ def test_density_error_bound_raises(ti_cpu):
         sim.step()
 
 
+def test_list_overflow_stops_the_run(ti_cpu):
+    """Particles squeezed to half the spacing (4x the lattice density, 2D): a particle sees ~4 x 24 neighbours,
+    more than the row capacity (72), and the build raises NeighbourOverflow naming both counts; a row is never
+    cut short silently."""
+    from tisph.neighbors import NeighbourOverflow, row_capacity
+
+    setup = two_phase_box(2)
+    setup.x = 0.5 + 0.5 * (setup.x - 0.5)
+    capacity = row_capacity(2, 3.0 * setup.dx, setup.dx)
+    with pytest.raises(NeighbourOverflow, match=rf"a particle has \d+ neighbours, above the list capacity {capacity}"):
+        make_solver(setup, density_error_bound=10.0)  # the first list build, in the constructor's refresh()
+
+
+class OverflowingSolver(Solver):
+    """Raises NeighbourOverflow (as the list build does) at step 5."""
+
+    def step(self):
+        if self.steps == 4:
+            from tisph.neighbors import NeighbourOverflow
+
+            raise NeighbourOverflow("a particle has 999 neighbours, above the list capacity 72")
+        return super().step()
+
+
 class CorruptedSolver(Solver):
     """Writes a NaN into one velocity before step 5: the solver's own checks must catch it."""
 
@@ -54,6 +78,20 @@ def test_runner_exit_3_keeps_last_good_state(tmp_path, monkeypatch):
     state = np.load(out / "state_last_good.npz")
     assert np.isfinite(state["v"]).all() and np.isfinite(state["x"]).all()
     assert 0 < int(state["step"]) < 5 and state["x"].shape == (200 + 60, 2)
+
+
+def test_runner_exit_3_on_a_list_overflow(tmp_path, monkeypatch):
+    """A list overflow ends the run as a numerical failure: exit 3, the message in summary.json, the last good
+    state kept."""
+    from tisph import cli
+
+    monkeypatch.setattr(tisph.run, "Solver", OverflowingSolver)
+    out = tmp_path / "out"
+    code = cli.main(["run", "couette", "--set", "Lz=2", "--t-end", "0.1", "--out", str(out), "--no-render",
+                     "--quiet"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 3 and summary["status"] == "failed" and "above the list capacity" in summary["failure"]
+    assert int(np.load(out / "state_last_good.npz")["step"]) == 4
 
 
 # ---- failure checks on constructed bad states -----------------------------------------------------------

@@ -53,13 +53,38 @@ def test_invalid_live_edit_is_rejected_and_the_run_goes_on(tmp_path, monkeypatch
     assert [c["name"] for c in summary["live_changes"]] == ["rejected"]
 
 
+def test_live_file_created_after_the_start_reaches_the_run(tmp_path, monkeypatch):
+    """--live names a file that does not exist yet: the run starts with its own values, and the file written at
+    step EDIT_AT takes effect within the poll interval."""
+    live = tmp_path / "live.toml"
+    step = runner.Solver.step
+
+    def step_and_create(self):
+        dt = step(self)
+        if self.steps == EDIT_AT:
+            live.write_text("Ca = 0.35\n")
+        return dt
+
+    monkeypatch.setattr(runner.Solver, "step", step_and_create)
+    out = tmp_path / "out"
+    code, summary = runner.run(RunRequest(scene="shear_drop", res=5, t_end=1.0, max_steps=EDIT_AT + 2 * LIVE_POLL_STEPS,
+                                          output_interval=1e-6, live=str(live), out=str(out), render=False,
+                                          quiet=True))
+    rows = list(csv.DictReader(open(out / "diagnostics.csv")))
+    changed = [int(r["step"]) for r in rows if float(r["Ca"]) == 0.35]
+    assert code == 0 and float(rows[0]["Ca"]) == 0.2  # the scene's default until the file appears
+    assert changed and EDIT_AT <= changed[0] <= EDIT_AT + LIVE_POLL_STEPS
+    assert [c["name"] for c in summary["live_changes"]] == ["Ca"]
+
+
 def test_rejected_live_edit_changes_nothing(ti_cpu):
     from tisph.live import LiveParameters
 
     scene, sim = couette_solver(2, Lz=2.0)
     live = LiveParameters(scene, scene.resolve({"Lz": 2.0}), 2, 10, sim)
     eta = sim.eta.to_numpy().copy()
-    for bad in ({"Re": -1}, {"Re": "fast"}, {"Lz": 3}, {"viscosity": 1}):
+    for bad in ({"Re": -1}, {"Re": "fast"}, {"Lz": 3}, {"viscosity": 1},
+                {"Re": 2.0, "viscosity": 1}, {"Re": 2.0, "Lz": 3}):  # the last two: one good key, one bad
         with pytest.raises(InputError):
             live.set(**bad)
     assert live.values["Re"] == 1.0 and np.array_equal(sim.eta.to_numpy(), eta) and not live.log
