@@ -129,7 +129,10 @@ def history(events, n_droplets, t_end=10.0, dt=0.5):
     ({4.0: {"split_tip": 2}}, {4.0: 3}, "tip_streaming"),
     ({3.0: {"split_tip": 1}, 6.0: {"split_comparable": 1}}, {3.0: 2, 6.0: 3}, "mixed"),
     ({4.0: {"split_comparable": 1}}, {4.0: 2, 4.5: 1}, "steady"),  # rejoined within PERSIST: not a split
-    ({9.5: {"split_comparable": 1}}, {9.5: 2}, "steady"),  # too late to be confirmed by t_end
+    ({9.5: {"split_comparable": 1}}, {9.5: 2}, "breakup_unconfirmed"),  # too late to be confirmed by t_end
+    ({9.5: {"split_comparable": 1}}, {9.5: 2, 10.0: 1}, "steady"),  # and rejoined at the last row
+    ({3.0: {"split_tip": 1}, 9.5: {"split_small": 1}}, {3.0: 2, 9.5: 3}, "mixed_unconfirmed"),
+    ({3.0: {"split_comparable": 1}, 9.5: {"split_small": 1}}, {3.0: 2, 9.5: 3}, "breakup"),  # the same regime
 ])
 def test_classify_synthetic_histories(events, counts, expected):
     rows = history(events, counts)
@@ -140,9 +143,160 @@ def test_classify_synthetic_histories(events, counts, expected):
 def test_confirmed_splits_counts_and_first_time():
     rows = history({3.0: {"split_tip": 1}, 6.0: {"split_tip": 2}}, {3.0: 2, 6.0: 4})
     out = regime.confirmed_splits(rows)
-    assert out == {"comparable": 0, "tip": 3, "small": 0, "first_t": 3.0}
-    # the per-row regime of a prefix: tip streaming only from the row that confirms the first split
-    assert [regime.classify(rows[:k + 1]) for k in (6, 7, 8)] == ["steady", "steady", "tip_streaming"]
+    assert out == {"comparable": 0, "tip": 3, "small": 0, "first_t": 3.0, "unconfirmed": dict.fromkeys(regime.KINDS, 0)}
+    # the per-row regime of a prefix: unconfirmed from the split's row, tip streaming from the row that confirms it
+    assert [regime.classify(rows[:k + 1]) for k in (5, 6, 7, 8)] == [
+        "steady", "tip_streaming_unconfirmed", "tip_streaming_unconfirmed", "tip_streaming"]
+    assert regime.confirmed_splits(rows[:8])["unconfirmed"] == {"comparable": 0, "tip": 1, "small": 0}
+
+
+# ---- the rule's edge cases: shedding below the droplet size, a thread's beads, the last strain unit, a split
+# that rejoins while another forms; synthetic histories, and films of synthetic drops in a periodic-x box ----
+def film(frames, period=None, gamma_of=None, dx=DX):
+    """diagnostics rows of a sequence of (t, positions) of the same drop particles, the split columns computed
+    as drop_columns computes them (fragments of this and the previous frame, minimum image in x with period)."""
+    rows, before = [], None
+    for t, x in frames:
+        vol = np.full(len(x), dx * dx)
+        now = fragments(x, vol, 1.5 * dx, period_x=period)
+        gamma = None if gamma_of is None else gamma_of(x, now)
+        rows.append({"t": t, **regime.split_columns(x, vol, now, before, 2, dx, period, gamma)})
+        before = now | {"x": x}
+    return rows
+
+
+def cut(x, slices, half=0.06):
+    """x with the particles within `half` of each x position in `slices` moved far off in z, each alone
+    (debris below the droplet size: drop particles cannot leave the phase)."""
+    out = x.copy()
+    gone = np.zeros(len(x), bool)
+    for c in slices:
+        gone |= np.abs(x[:, 0] - c) < half
+    out[gone, 1] = 100.0 + np.arange(gone.sum()) * 10 * DX
+    return out
+
+
+def seam(x, period):
+    """The drop moved onto the periodic seam: its centre at x = +-period/2, positions wrapped into the box."""
+    out = x.copy()
+    out[:, 0] = np.mod(x[:, 0] + period, period) - period / 2
+    return out
+
+
+PERIOD = 12.0
+
+
+@pytest.mark.parametrize("period", [None, PERIOD], ids=["open", "periodic-seam"])
+def test_a_thread_breaking_into_beads_is_breakup(period):
+    """A long thread breaks into 16 beads, each under 10 % of the volume, the end beads surfactant-laden
+    (g = 3): capillary breakup of the thread, not tip streaming. Before the parent-fell-apart rule the end beads
+    counted as tip splits and the middle ones as small: mixed."""
+    thread = ellipse(a=4.0, b=0.25)
+    positions = np.linspace(-4.0, 4.0, 17)[1:-1]
+    beads = cut(thread, positions)
+    if period:
+        thread, beads = seam(thread, period), seam(beads, period)
+    ends = np.abs(ellipse(a=4.0, b=0.25)[:, 0]) > positions[-2]  # the outermost bead at each end
+
+    def gamma_of(x, now):
+        return np.where(np.bincount(now["labels"], weights=ends, minlength=len(now["label_volume"])) > 0, 3.0, 1.0)
+
+    rows = film([(0.0, thread)] + [(t, beads) for t in (0.5, 1.0, 1.5, 2.0)], period, gamma_of)
+    split = rows[1]
+    shares = np.sort(fragments(beads, np.full(len(beads), DX * DX), 1.5 * DX, period_x=period)["volumes"])[::-1]
+    assert split["n_droplets"] == 16 and shares[0] / shares.sum() < regime.COMPARABLE  # every bead under 10 %
+    assert split["split_comparable"] == 15 and split["split_tip"] == split["split_small"] == 0
+    assert regime.classify(rows) == "breakup" and regime.classify(rows[:2]) == "breakup_unconfirmed"
+    # a drop that keeps most of itself is still judged piece by piece: the enriched tip droplet is a tip split
+    drop = ellipse()
+    tip = cut(drop, [1.75], half=0.05)
+    if period:
+        drop, tip = seam(drop, period), seam(tip, period)
+    outer = ellipse()[:, 0] > 1.8  # the tip piece's particles
+    rows = film([(0.0, drop)] + [(t, tip) for t in (0.5, 1.0, 1.5)], period, lambda x, now: np.where(
+        np.bincount(now["labels"], weights=outer, minlength=len(now["label_volume"])) > 0, 3.0, 1.0))
+    assert rows[1]["split_tip"] == 1 and regime.classify(rows) == "tip_streaming"
+
+
+@pytest.mark.parametrize("period", [None, PERIOD], ids=["open", "periodic-seam"])
+def test_a_split_that_rejoins_while_another_forms_is_not_confirmed(period):
+    """A piece pinches off at one end (t = 0.5), rejoins while one pinches off at the other (t = 1), which
+    rejoins at t = 2: the droplet count stays 2 for a strain unit, but neither split lasted one. The count
+    rule confirmed the first; following each split through the lineage does not."""
+    drop = ellipse()
+    left, right = cut(drop, [-1.0]), cut(drop, [1.0])
+    frames = [(0.0, drop), (0.5, left), (1.0, right), (1.5, right)] + [(t, drop) for t in (2.0, 2.5, 3.0, 3.5)]
+    if period:
+        frames = [(t, seam(x, period)) for t, x in frames]
+    rows = film(frames, period)
+    assert [r["n_droplets"] for r in rows[:5]] == [1, 2, 2, 2, 1]
+    assert rows[1]["split_comparable"] == rows[2]["split_comparable"] == 1
+    a, b = (r["split_pieces"].split(":")[1] for r in rows[1:3])
+    assert a != b and f"{a}>" in rows[2]["lineage"]  # the first piece went back into the drop at t = 1
+    assert regime.classify(rows) == "steady" and regime.confirmed_splits(rows)["comparable"] == 0
+    legacy = [{k: v for k, v in r.items() if k not in ("split_pieces", "lineage")} for r in rows]
+    assert regime.classify(legacy) == "breakup"  # what the droplet count alone said
+    # the same second split, kept: confirmed a strain unit after it, while the first still is not
+    kept = film(frames[:4] + [(t, frames[3][1]) for t in (2.0, 2.5)], period)
+    assert regime.classify(kept) == "breakup" and regime.confirmed_splits(kept)["first_t"] == 1.0
+
+
+@pytest.mark.parametrize("period", [None, PERIOD], ids=["open", "periodic-seam"])
+def test_a_split_in_the_last_strain_unit_is_reported_unconfirmed(period):
+    """A drop that pinches in two at t = 9.5 of 10: before, steady (never confirmed); now breakup_unconfirmed,
+    with the split counted under 'unconfirmed'; one that rejoins at the last row is steady."""
+    drop, pinched = ellipse(), cut(ellipse(), [0.0])
+    if period:
+        drop, pinched = seam(drop, period), seam(pinched, period)
+    rows = film([(t, drop) for t in np.arange(0.0, 9.5, 0.5)] + [(9.5, pinched), (10.0, pinched)], period)
+    assert regime.classify(rows) == "breakup_unconfirmed"
+    splits = regime.confirmed_splits(rows)
+    assert splits["comparable"] == 0 and splits["unconfirmed"] == {"comparable": 1, "tip": 0, "small": 0}
+    assert regime.classify(film([(t, drop) for t in np.arange(0.0, 9.5, 0.5)] + [(9.5, pinched), (10.0, drop)],
+                                period)) == "steady"
+
+
+SHED = 1.5 * 0.1 / (2 * math.pi)  # shed_floor in 2D at R/dx = 10: ENRICHED dx / (2 pi R)
+
+
+def shed_history(shed: dict, t_end=10.0, dt=0.3, n_droplets=None):
+    rows = history({}, n_droplets or {}, t_end, dt)
+    value = 0.0
+    for row in rows:
+        value = shed.get(round(row["t"], 6), value)
+        row.update(surfactant_shed=value, shed_floor=SHED)
+    return rows
+
+
+@pytest.mark.parametrize("shed,expected", [
+    ({}, "steady"),
+    ({3.6: 0.073}, "shedding_unresolved"),  # fig8-2d-res10, Pe_s 100, beta 0.5: 7.3 % from t = 3.6 to the end
+    ({3.6: 0.073, 4.2: 0.0}, "steady"),  # shed for less than a strain unit: flicker
+    ({3.6: 0.5 * SHED}, "steady"),  # below one interface element's worth at the tips' enrichment
+])
+def test_surfactant_shed_below_the_droplet_size_is_shedding_unresolved(shed, expected):
+    """Clusters below the droplet size carrying 7 % of the surfactant off the drop: shedding_unresolved, not
+    steady; the floor is ENRICHED dx^(d-1) over the rest interface."""
+    assert regime.shed_floor(2, 0.1, math.pi) == pytest.approx(SHED) and 0.02 < SHED < 0.025
+    assert regime.shed_floor(3, 0.25, 4 / 3 * math.pi) == pytest.approx(1.5 * 0.25**2 / (4 * math.pi))
+    rows = shed_history(shed)
+    assert regime.classify(rows) == expected
+    text = [{k: str(v) for k, v in r.items()} for r in rows]  # as read back from diagnostics.csv
+    assert regime.classify(text) == expected
+
+
+def test_a_confirmed_split_takes_precedence_over_shedding_and_columns_carry_the_floor():
+    rows = shed_history({3.6: 0.073}, n_droplets={6.0: 2})
+    rows[int(round(6.0 / 0.3))]["split_comparable"] = 1
+    assert regime.classify(rows) == "breakup"
+    x = ellipse()
+    vol = np.full(len(x), DX * DX)
+    now = fragments(x, vol, 1.5 * DX)
+    clean = regime.split_columns(x, vol, now, None, 2, DX)
+    laden = regime.split_columns(x, vol, now, None, 2, DX, None, np.ones(len(now["label_volume"])))
+    assert math.isnan(clean["shed_floor"])
+    assert laden["shed_floor"] == pytest.approx(regime.shed_floor(2, DX, len(x) * DX * DX))
+    assert set(clean) == set(laden) and {"split_pieces", "lineage"} <= set(clean)  # the same columns every row
 
 
 # ---- real runs ------------------------------------------------------------------------------------------
@@ -152,7 +306,8 @@ BREAKUP = ["shear_drop", "--res", "5", "--set", "Ca=2", "--set", "Lx=12", "--t-e
 
 def read_rows(out):
     with open(out / "diagnostics.csv") as f:
-        return [{k: (v if k == "regime" else float(v)) for k, v in row.items()} for row in csv.DictReader(f)]
+        return [{k: (v if k in ("regime", "split_pieces", "lineage") else float(v)) for k, v in row.items()}
+                for row in csv.DictReader(f)]
 
 
 def test_real_runs_breakup_and_steady_and_resume_reproduces_the_columns(tmp_path):
@@ -162,7 +317,8 @@ def test_real_runs_breakup_and_steady_and_resume_reproduces_the_columns(tmp_path
     assert summary["regime"] == "breakup" == rows[-1]["regime"] == regime.classify(rows)
     assert summary["splits"]["comparable"] >= 1 and summary["splits"]["tip"] == 0  # clean: no tip streaming
     assert 6.0 < summary["splits"]["first_t"] < 11.0 and summary["n_droplets"] >= 2
-    assert rows[0]["regime"] == "steady" and {r["regime"] for r in rows} == {"steady", "breakup"}
+    assert rows[0]["regime"] == "steady" and {r["regime"] for r in rows} == {"steady", "breakup_unconfirmed",
+                                                                           "breakup"}
     # stopped between rows after the first split and resumed: the split columns come out byte for byte
     first = next(r for r in rows if r["split_comparable"] + r["split_small"] > 0)
     assert run_in_process(*BREAKUP, "--out", tmp_path / "split", "--max-steps", int(first["step"]) + 3,
