@@ -2,7 +2,9 @@
 sweep on the local pool makes its case folders, table and map, a second call reruns nothing, an interrupted
 case resumes from its checkpoint and a half-written one starts afresh; a failing case is recorded and the
 sweep goes on; on a Dask cluster that loses a worker mid-case every case is in the table once, ok."""
+import contextlib
 import csv
+import io
 import json
 import os
 import signal
@@ -12,11 +14,15 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from builders import EMPTY_RUNNER
 from launch import tisph
+from tisph import checkpoint, regime, scenes, sweep_spec
 from tisph import sweep as sweep_module
 from tisph.cli import main
+from tisph.params import InputError
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -82,8 +88,24 @@ BAD_SPECS = [
 ]
 
 
+def refuse_memory(*args, **kwargs):
+    raise InputError("--res 5 in 2D needs about 9 GiB but 1 GiB of memory is free (the test's refusal)")
+
+
+@pytest.fixture
+def client_builds_nothing(monkeypatch):
+    """The machine that launches a sweep builds no particle and checks no memory: here both raise."""
+    def build(self, *args):
+        raise AssertionError(f"{self.name}.build called on the sweep's client")
+
+    monkeypatch.setattr("tisph.run.check_memory", refuse_memory)
+    for scene in scenes.SCENES.values():
+        monkeypatch.setattr(type(scene), "build", build)
+
+
 @pytest.mark.parametrize("text,message", [s[1:] for s in BAD_SPECS], ids=[s[0] for s in BAD_SPECS])
-def test_bad_spec_is_one_line_and_writes_nothing(tmp_path, capsys, text, message):
+def test_bad_spec_is_one_line_and_writes_nothing(tmp_path, capsys, client_builds_nothing, text, message):
+    """Every bad value is found without a build or the memory check (the fixture makes both raise)."""
     out = tmp_path / "out"
     assert main(["sweep", str(write(tmp_path, text)), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -244,6 +266,166 @@ def test_single_axis_map_and_categories(tmp_path):
     assert [r["status"] for r in rows] == ["not run"] * 3
     sweep_module.draw_map(plan, rows, tmp_path / "map.png")
     assert (tmp_path / "map.png").stat().st_size > 1000
+
+
+def test_map_only_and_the_spec_check_build_nothing_and_leave_memory_to_the_run(tmp_path, client_builds_nothing):
+    """A spec whose every case the memory check of this machine would refuse (and whose build raises) still
+    loads, and --map-only still draws its map: the client checks values, the run checks memory where it runs."""
+    spec = write(tmp_path, TINY.format(t_end=0.05))
+    out = tmp_path / "out"
+    plan = sweep_module.load(spec, out)
+    assert [c.name for c in plan.cases] == NAMES and plan.cases[0].parameters["viscosity_ratio"] == 0.5
+    for case in plan.cases:  # finished case folders, as a cluster left them
+        folder = out / "cases" / case.name
+        folder.mkdir(parents=True)
+        (folder / "case.json").write_text(json.dumps({"case": case.name, **sweep_module.identity(case),
+                                                      "exit_code": 0}))
+        (folder / "summary.json").write_text(json.dumps({"status": "ok", "regime": "breakup", "D": 0.5}))
+    assert sweep_module.sweep(spec, out, map_only=True) == 0
+    rows = json.loads((out / "sweep.json").read_text())["rows"]
+    assert [r["regime"] for r in rows] == ["breakup"] * 4 and (out / "map.png").stat().st_size > 1000
+
+
+CHECK_BUILD_CASES = [  # scene, dim, res, values: what scene.build refuses, with the same message
+    ("shear_drop", 2, 10, {"Lx": 8.05}),
+    ("shear_drop", 2, 4, {"Lx": 2.5, "h_factor": 2.0}),
+    ("shear_drop", 3, 4, {"half_y": True, "y_boundary": "periodic"}),
+    ("shear_drop", 2, 10, {"gamma0": 1.0, "beta": 0.1}),
+    ("shear_drop", 2, 10, {"gamma0": 1.0, "isotherm": "langmuir", "gamma_inf": 1.0}),
+    ("shear_drop", 2, 10, {"gamma0": 1.0, "soluble_in": "bulk", "gamma_inf": 1.0, "isotherm": "langmuir"}),
+    ("couette", 2, 10, {"Lx": 0.2}),
+    ("couette", 2, 10, {"Lz": 4.05}),
+    ("static_drop", 2, 5, {"box": 3.0}),
+    ("static_drop", 2, 10, {"box": 4.05}),
+    ("oscillating_drop", 2, 5, {"box": 3.0}),
+    ("surfactant_diffusion", 2, 10, {"box": 4.05}),
+    ("soluble_drop", 2, 10, {"bulk_mode": 0.5, "soluble_in": "bulk"}),
+    ("soluble_drop", 2, 10, {"gamma0": 1.0, "gamma_inf": 1.0}),
+]
+
+
+@pytest.mark.parametrize("name,dim,res,given", CHECK_BUILD_CASES)
+def test_check_build_refuses_what_build_refuses(name, dim, res, given):
+    """sweep_spec.check_build (the client's check, no particles) against the scene's own build."""
+    scene = scenes.SCENES[name]
+    try:
+        values = scene.resolve(given)
+    except InputError as err:
+        pytest.fail(f"not a build-time refusal: {err}")
+    with pytest.raises(InputError) as built:
+        scene.build(values, dim, res)
+    with pytest.raises(InputError) as checked:
+        sweep_spec.check_build(scene, values, dim, res)
+    assert str(checked.value) == str(built.value)
+
+
+@pytest.mark.parametrize("name", sorted(scenes.SCENES))
+def test_check_build_passes_what_build_builds(name):
+    scene = scenes.SCENES[name]
+    values = scene.resolve({})
+    scene.build(values, 2, scene.default_res)
+    sweep_spec.check_build(scene, values, 2, scene.default_res)
+
+
+def in_process(calls):
+    """A stand-in for validate.tisph_process running `python -m tisph ARGS` through cli.main in this process
+    (so that a patch of the run's memory check applies); records each call's arguments."""
+    def run(arguments, threads, **kwargs):
+        calls.append(list(arguments))
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            code = main([str(a) for a in arguments])
+        return subprocess.CompletedProcess(arguments, code, "", err.getvalue())
+    return run
+
+
+def interrupted_case(tmp_path, damage=None):
+    """A case folder as a killed run leaves it: case.json, config.json, diagnostics.csv and checkpoint.npz
+    (damaged as asked), no summary.json."""
+    case = sweep_module.load(write(tmp_path, TINY.format(t_end=0.05)), tmp_path / "out").cases[0]
+    folder = tmp_path / "out" / "cases" / case.name
+    folder.mkdir(parents=True)
+    (folder / "case.json").write_text(json.dumps({"case": case.name, "axes": case.axes,
+                                                  **sweep_module.identity(case)}))
+    (folder / "config.json").write_text(json.dumps({
+        "scene": "shear_drop", "dim": 2, "res": 5, "t_end": 0.05, "arch": "cpu", "precision": "f64",
+        "output_interval": 0.0005, "parameters": case.parameters, "options": {}, "command": "python -m tisph run"}))
+    (folder / "diagnostics.csv").write_text("step,t\n0,0.0\n")
+    checkpoint.save(folder / checkpoint.NAME, {"x": np.zeros((7, 2)), "v": np.zeros((7, 2)), "t": 0.0,
+                                               "steps": 0}, {}, EMPTY_RUNNER)
+    if damage == "garbage":
+        (folder / checkpoint.NAME).write_bytes(b"not a checkpoint" * 50)
+    return case, folder
+
+
+def test_a_resume_refused_by_the_memory_check_deletes_nothing(tmp_path, monkeypatch):
+    """Exit code 2 from `run --resume` (here the memory check, as under --workers N pressure) left the case
+    folder cleared and restarted from nothing; now the folder stays as it was (checkpoint and all) and the row
+    says why, for a later call to resume."""
+    case, folder = interrupted_case(tmp_path)
+    before = {p.name: p.read_bytes() for p in folder.iterdir() if p.name != "case.json"}
+    calls = []
+    monkeypatch.setattr(sweep_module, "tisph_process", in_process(calls))
+    monkeypatch.setattr("tisph.run.check_memory", refuse_memory)
+    row = sweep_module.run_case(case, str(folder), 1, 60.0)
+    assert [c[:2] for c in calls] == [["run", "--resume"]]  # no fresh start after the refusal
+    assert {p.name: p.read_bytes() for p in folder.iterdir() if p.name not in ("case.json", ".lock")} == before
+    assert row["status"] == "error" and row["exit_code"] == 2 and "memory is free" in row["message"]
+    assert json.loads((folder / "case.json").read_text())["exit_code"] == 2
+
+
+def test_an_unusable_checkpoint_has_its_own_exit_code_and_the_case_starts_afresh(tmp_path, monkeypatch, capsys):
+    """A corrupt checkpoint: `run --resume` exits with checkpoint.EXIT_CHECKPOINT (4), one line; the case
+    runner then clears the folder and starts the case afresh (here a stand-in for the fresh run)."""
+    case, folder = interrupted_case(tmp_path, damage="garbage")
+    assert checkpoint.EXIT_CHECKPOINT == 4
+    assert main(["run", "--resume", str(folder)]) == checkpoint.EXIT_CHECKPOINT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "checkpoint.npz is corrupt" in err[0]
+    (tmp_path / "plain").mkdir()  # no checkpoint at all: bad input, exit code 2
+    assert main(["run", "--resume", str(tmp_path / "plain")]) == 2
+    calls, resume = [], in_process([])
+
+    def run(arguments, threads, **kwargs):
+        calls.append(list(arguments))
+        if "--resume" in arguments:
+            return resume(arguments, threads)
+        (folder / "summary.json").write_text(json.dumps({"status": "ok", "regime": "steady"}))
+        return subprocess.CompletedProcess(arguments, 0, "", "")
+
+    monkeypatch.setattr(sweep_module, "tisph_process", run)
+    row = sweep_module.run_case(case, str(folder), 1, 60.0)
+    assert [c[1] for c in calls] == ["--resume", "shear_drop"] and row["status"] == "ok"
+    assert not (folder / checkpoint.NAME).exists() and not (folder / "config.json").exists()  # cleared
+
+
+def test_a_failed_case_keeps_the_regime_it_reached(tmp_path, monkeypatch):
+    """A numerical failure after a confirmed breakup: the row has status failed and the regime (and the other
+    columns) of the last diagnostics row; the map draws the breakup marker under the failure's cross."""
+    def fake(arguments, threads, **kwargs):
+        folder = Path(arguments[arguments.index("--out") + 1])
+        failed = folder.name.startswith("Ca=0.4")
+        (folder / "diagnostics.csv").write_text(
+            "step,t,D,n_fragments,n_droplets,largest_fraction,split_pieces,regime\n0,0.0,0.0,1,1,1.0,,steady\n"
+            f"9,9.0,0.8,3,2,0.6,,{'breakup' if failed else 'steady'}\n")
+        summary = {"status": "failed", "failure": "density error above the bound", "wall_s": 2.0} if failed else {
+            "status": "ok", "regime": "steady", "D": 0.1, "wall_s": 1.0}
+        (folder / "summary.json").write_text(json.dumps(summary))
+        return subprocess.CompletedProcess(arguments, 3 if failed else 0, "", "")
+
+    monkeypatch.setattr(sweep_module, "tisph_process", fake)
+    out = tmp_path / "out"
+    assert sweep_module.sweep(write(tmp_path, TINY.format(t_end=0.05)), out, workers=2) == 0
+    rows = {r["case"]: r for r in json.loads((out / "sweep.json").read_text())["rows"]}
+    failed = rows["Ca=0.4,Re=1"]
+    assert failed["status"] == "failed" and failed["regime"] == "breakup" and failed["n_droplets"] == 2
+    assert failed["D"] == 0.8 and failed["wall_s"] == 2.0 and "density error" in failed["message"]
+    assert rows["Ca=0.2,Re=1"]["regime"] == "steady" and rows["Ca=0.2,Re=1"]["D"] == 0.1  # from its summary
+    assert sweep_module.regime(failed) == "breakup"
+    assert sweep_module.regime({"status": "failed", "regime": None}) == "failed"
+    assert set(regime.OUTCOMES) <= set(sweep_module.REGIMES)  # every regime has a marker
+    with open(out / "sweep.csv") as f:
+        assert {r["dir"]: r["regime"] for r in csv.DictReader(f)}["cases/Ca=0.4,Re=0.5"] == "breakup"
 
 
 def executing(dask_worker) -> int:

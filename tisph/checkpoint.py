@@ -10,6 +10,12 @@ previous checkpoint intact. `--resume DIR` reads DIR/config.json for the structu
 parameters, precision, arch, output interval, frames), loads the checkpoint and continues in DIR; rows and
 frames written after the checkpoint are dropped and rewritten. SIGINT/SIGTERM set a flag; the run loop then
 writes a final checkpoint, summary.json with status 'interrupted', and exits with code 0.
+
+A checkpoint that cannot be continued from (corrupt, incomplete, of another format or another run, or beside a
+config.json that is missing or unreadable) raises CheckpointError, and `run --resume` exits with EXIT_CHECKPOINT
+(4): its own code, so that `sweep` starts such a case afresh, while a resume refused for any other reason (exit
+code 2: the memory check, an unwritable folder, bad options) deletes nothing. No checkpoint at all is an
+ordinary input error (2).
 """
 from __future__ import annotations
 
@@ -28,6 +34,11 @@ from .params import InputError
 
 NAME = "checkpoint.npz"
 VERSION = 1
+EXIT_CHECKPOINT = 4  # `run --resume DIR`: DIR's checkpoint cannot be continued from
+
+
+class CheckpointError(InputError):
+    """A checkpoint that --resume cannot continue from (module docstring): exit code EXIT_CHECKPOINT."""
 
 
 @dataclass
@@ -68,7 +79,8 @@ def save(path: Path, solver_state: dict, good: dict, runner: RunnerState):
 
 
 def load(path: Path) -> tuple[dict, dict, RunnerState]:
-    """(solver state, good snapshot, runner state); InputError naming the file if it is missing or corrupt."""
+    """(solver state, good snapshot, runner state); naming the file, InputError if it is missing or cannot be
+    read, CheckpointError if it is corrupt or incomplete."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"--resume {path.parent}: no checkpoint ({path.name} is missing)")
@@ -76,18 +88,20 @@ def load(path: Path) -> tuple[dict, dict, RunnerState]:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}  # reads (and CRC-checks) every member now
         runner_text = str(arrays.pop("runner"))
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
-        raise InputError(f"--resume {path.parent}: {path.name} is corrupt ({type(err).__name__}: "
-                         f"{str(err).splitlines()[0] if str(err) else 'unreadable'})") from None
+    except OSError as err:  # the file system's fault (permissions, I/O), not the file's: nothing to discard
+        raise InputError(f"--resume {path.parent}: {path.name} cannot be read ({type(err).__name__}: {err})") from None
+    except (ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+        raise CheckpointError(f"--resume {path.parent}: {path.name} is corrupt ({type(err).__name__}: "
+                              f"{str(err).splitlines()[0] if str(err) else 'unreadable'})") from None
     try:
         runner = RunnerState.from_json(runner_text)
     except ValueError as err:
-        raise InputError(f"--resume {path.parent}: {path.name} has an unusable runner state ({err})") from None
+        raise CheckpointError(f"--resume {path.parent}: {path.name} has an unusable runner state ({err})") from None
     solver = {k[7:]: v for k, v in arrays.items() if k.startswith("solver.")}
     good = {k[5:]: v for k, v in arrays.items() if k.startswith("good.")}
     for key in ("x", "v", "t", "steps"):
         if key not in solver:
-            raise InputError(f"--resume {path.parent}: {path.name} is incomplete (no solver '{key}')")
+            raise CheckpointError(f"--resume {path.parent}: {path.name} is incomplete (no solver '{key}')")
     good = {k: (v.item() if v.ndim == 0 else v) for k, v in good.items()}
     return solver, good, runner
 

@@ -7,7 +7,9 @@ movie.mp4 (and movie.gif), or vtk/*.vtp with particles.pvd (see movie.py). check
 every --checkpoint-every steps / --checkpoint-seconds seconds, at the end of such a run, and on SIGINT/SIGTERM.
 
 Exit codes: 0 finished, or interrupted by SIGINT/SIGTERM after writing a checkpoint (summary.json status
-'interrupted'; continue with --resume DIR); 2 bad input (nothing written); 3 numerical failure.
+'interrupted'; continue with --resume DIR); 2 bad input (nothing written); 3 numerical failure; 4 --resume DIR
+cannot continue from DIR's checkpoint (corrupt, incomplete, of another run, or its config.json missing or
+unreadable: checkpoint.CheckpointError; nothing written).
 """
 from __future__ import annotations
 
@@ -32,7 +34,7 @@ from .progress import advance, time_bar
 from .scenes import SCENES
 from .solver import ARCHS, PRECISIONS, SPIRV_ARCHS, NumericalFailure, Solver, init_taichi
 
-EXIT_OK, EXIT_INPUT, EXIT_FAILURE = 0, 2, 3
+EXIT_OK, EXIT_INPUT, EXIT_FAILURE, EXIT_CHECKPOINT = 0, 2, 3, checkpoint.EXIT_CHECKPOINT
 LIVE_POLL_STEPS = 10  # a live-file edit takes effect within this many steps
 
 
@@ -84,9 +86,14 @@ def resume_request(req):
         config = json.loads((folder / "config.json").read_text())
         scene, dim, res, params = config["scene"], config["dim"], config["res"], config["parameters"]
     except FileNotFoundError:
+        if (folder / checkpoint.NAME).is_file():  # a checkpoint that cannot be continued without its settings
+            raise checkpoint.CheckpointError(f"--resume {folder}: no config.json beside {checkpoint.NAME}") from None
         raise InputError(f"--resume {folder}: no config.json (not a run directory)") from None
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise InputError(f"--resume {folder}: config.json is unreadable ({type(err).__name__})") from None
+    except OSError as err:  # the file system's (permissions, I/O), not the run's: nothing to discard
+        raise InputError(f"--resume {folder}: config.json cannot be read ({type(err).__name__})") from None
+    except (ValueError, KeyError, TypeError) as err:
+        raise checkpoint.CheckpointError(f"--resume {folder}: config.json is unreadable "
+                                         f"({type(err).__name__})") from None
     loaded = checkpoint.load(folder / checkpoint.NAME)
     saved = config.get("options", {})
     options = {k: saved[k] for k in SAVED if k in saved}
@@ -389,8 +396,11 @@ def run(req: RunRequest) -> tuple[int, dict | None]:
             return interactive(req, execute)
         prep = prepare(req)
         if resumed and len(resumed[0]["x"]) != len(prep.setup.x):
-            raise InputError(f"--resume {req.resume}: checkpoint has {len(resumed[0]['x'])} particles, the saved "
-                             f"configuration {len(prep.setup.x)}")
+            raise checkpoint.CheckpointError(f"--resume {req.resume}: checkpoint has {len(resumed[0]['x'])} "
+                                             f"particles, the saved configuration {len(prep.setup.x)}")
+    except checkpoint.CheckpointError as err:  # its own code: `sweep` starts such a case afresh
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_CHECKPOINT, None
     except (InputError, DomainError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INPUT, None

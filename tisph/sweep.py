@@ -8,11 +8,19 @@ OUT/map.png; `--map-only` rewrites those three from the folders without running 
 
 A case folder holds case.json (the case's arguments and parameters, its last exit code and error) besides
 the run's own files. run_case() is idempotent: a case whose summary.json says ok or failed is taken as it is,
-one with a checkpoint.npz resumes from it, anything else starts afresh in a cleared folder. It holds an
+one with a checkpoint.npz resumes from it, anything else starts afresh in a cleared folder. Only a resume that
+exits with checkpoint.EXIT_CHECKPOINT (the checkpoint cannot be continued from) clears the folder for a fresh
+start; a resume refused otherwise (exit code 2: the memory check on a busy machine, an unwritable folder)
+deletes nothing and is the case's row, to be resumed by a later call. It holds an
 exclusive lock on the folder's .lock for as long as its run lives (the run inherits it), so a second
 attempt at the same case, e.g. Dask's rerun of a task whose worker was lost while that worker's run goes on,
 waits for the first and then takes its result. A spec that gives an existing folder another meaning is
-refused before anything runs.
+refused before anything runs. The spec is checked without building any particle and without the memory
+check (sweep_spec.py): those are each case's run's, on the machine that runs it.
+
+A row of a case that failed numerically (exit code 3) keeps what its diagnostics.csv had reached before the
+failure: the regime of its last row and the other table columns of that row, which summary.json has only for
+a finished run. The map draws such a case with its regime's marker under a black cross.
 
 Exit codes: 0 every case finished (status ok, or failed: a numerical blow-up is a result of the map); 1 a
 case ended otherwise (an error, an interrupted run); 2 bad input (nothing written).
@@ -30,6 +38,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from . import rundir
+from .checkpoint import EXIT_CHECKPOINT
 from .checkpoint import NAME as CHECKPOINT
 from .params import InputError
 from .sweep_spec import Case, Sweep, load
@@ -38,8 +47,12 @@ from .validate import last_line, provenance, tisph_process
 COLUMNS = ("regime", "D", "n_fragments", "n_droplets", "largest_fraction", "surfactant_shed", "wall_s")  # summary.json
 FINISHED = ("ok", "failed")  # summary statuses of a case that is done
 EXIT_CODES = {"ok": 0, "failed": 3}  # of a finished case whose exit code was not recorded
-REGIMES = {"steady": ("o", "tab:blue"), "breakup": ("X", "tab:red"), "tip_streaming": ("^", "tab:purple"),
-           "mixed": ("D", "tab:orange"), "failed": ("x", "black"), "unknown": ("s", "tab:gray")}
+MARKERS = {"steady": ("o", "tab:blue"), "breakup": ("X", "tab:red"), "tip_streaming": ("^", "tab:purple"),
+           "mixed": ("D", "tab:orange"), "shedding_unresolved": ("v", "tab:pink")}
+UNCONFIRMED = "_unconfirmed"  # regime.py: the regime the last rows' splits would give, drawn hollow
+REGIMES = {**MARKERS, **{f"{k}{UNCONFIRMED}": v for k, v in MARKERS.items() if k in ("breakup", "tip_streaming",
+                                                                                      "mixed")},
+           "failed": ("x", "black"), "unknown": ("s", "tab:gray")}  # every marker class of the map
 KEPT = ("case.json", ".lock")  # what clearing a case folder for a fresh start leaves
 
 
@@ -90,15 +103,35 @@ def clear(folder: Path):
             entry.unlink()
 
 
+def last_row(path: Path) -> dict:
+    """The last row of a diagnostics.csv, numbers as numbers ({} when there is none or it is unreadable)."""
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, csv.Error, UnicodeDecodeError):
+        return {}
+    out = {}
+    for key, text in (rows[-1] if rows else {}).items():
+        try:
+            out[key] = int(text) if text.lstrip("-").isdigit() else float(text)
+        except (AttributeError, ValueError):
+            out[key] = text or None
+    return out
+
+
 def case_row(case: Case, folder: Path) -> dict:
-    """The table row of a case from its folder: axis values, status, exit code, summary values."""
+    """The table row of a case from its folder: axis values, status, exit code, summary values (for a
+    numerical failure, whose summary has none, those of the last diagnostics row: the regime reached so far)."""
     summary = read_json(folder / "summary.json") or {}
     record = read_json(folder / "case.json") or {}
     exit_code = record.get("exit_code", EXIT_CODES.get(summary.get("status")))
     status = summary.get("status") or ("error" if exit_code not in (None, 0) else "not run")
-    return {**case.axes, "case": case.name, "status": status, "exit_code": exit_code,
-            **{k: summary.get(k) for k in COLUMNS}, "dir": f"cases/{case.name}",
-            "message": summary.get("failure") or record.get("error")}
+    values = {k: summary.get(k) for k in COLUMNS}
+    if status == "failed":
+        reached = last_row(folder / "diagnostics.csv")
+        values = {k: reached.get(k) if v is None else v for k, v in values.items()}
+    return {**case.axes, "case": case.name, "status": status, "exit_code": exit_code, **values,
+            "dir": f"cases/{case.name}", "message": summary.get("failure") or record.get("error")}
 
 
 def run_case(case: Case, folder: str, threads: int, checkpoint_seconds: float) -> dict:
@@ -117,7 +150,7 @@ def run_case(case: Case, folder: str, threads: int, checkpoint_seconds: float) -
             if (folder / CHECKPOINT).is_file():
                 proc = tisph_process(["run", "--resume", str(folder), "--t-end", repr(case.t_end), *options],
                                      threads, pass_fds=(lock,))
-            if proc is None or proc.returncode == 2:  # no checkpoint, or one that cannot be resumed
+            if proc is None or proc.returncode == EXIT_CHECKPOINT:  # none, or one that cannot be continued from
                 clear(folder)
                 rundir.write_json(folder / "case.json", record)
                 proc = tisph_process([*case.arguments, "--out", str(folder), "--no-render", *options], threads,
@@ -204,10 +237,11 @@ def write_table(sweep: Sweep, rows: list, out: Path) -> str:
 
 
 def regime(row: dict) -> str:
-    """The row's marker class: failed for a numerical failure, the summary's regime, else unknown."""
-    if row["status"] == "failed":
-        return "failed"
-    return row["regime"] if row["regime"] in REGIMES else "unknown"
+    """The row's marker class: its regime (for a numerical failure the one reached before it), else failed for a
+    numerical failure, else unknown."""
+    if row["regime"] in REGIMES and row["regime"] not in ("failed", "unknown"):
+        return row["regime"]
+    return "failed" if row["status"] == "failed" else "unknown"
 
 
 def positions(values: list) -> tuple:
@@ -245,8 +279,13 @@ def draw_map(sweep: Sweep, rows: list, path: Path):
     for cls, (marker, colour) in REGIMES.items():
         picked = [i for i, c in enumerate(classes) if c == cls]
         if picked:
+            hollow = {"facecolors": "none", "edgecolors": colour} if cls.endswith(UNCONFIRMED) else {"color": colour}
             ax.scatter([coords[0][i] for i in picked], [coords[1][i] for i in picked], marker=marker, s=70,
-                       color=colour, label=cls.replace("_", " "))
+                       label=cls.replace(UNCONFIRMED, " (unconfirmed)").replace("_", " "), **hollow)
+    after = [i for i, (r, c) in enumerate(zip(rows, classes)) if r["status"] == "failed" and c != "failed"]
+    if after:  # failed numerically after reaching a regime: its marker under a cross
+        ax.scatter([coords[0][i] for i in after], [coords[1][i] for i in after], marker="x", s=110, color="black",
+                   label="failed after the regime marked")
     more = f" (axes {', '.join(names)} of {len(sweep.axis_names)})" if len(sweep.axis_names) > 2 else ""
     ax.set_title(f"{sweep.path.stem}: {sweep.label}, {len(rows)} cases{more}")
     ax.grid(True, which="both", alpha=0.3)
