@@ -18,8 +18,9 @@ Sections (--sections, default all):
   scaling  3D f64 core and surfactant steps with TI_CPU_MAX_NUM_THREADS = 1 against 2 (parallel efficiency);
   pysph    3D plain WCSPH on one fully periodic single-phase lattice (65 536 particles): tisph's step, the
            bare density pass and PySPH's WCSPHScheme (benchmarks/pysph_wcsph3d.py, run with the Python of a
-           separate PySPH environment: --pysph-python, default /work/pysph-venv/bin/python) on the same
-           positions, one after the other in this run;
+           separate PySPH environment: --pysph-python, default $PYSPH_PYTHON or .pysph-venv/bin/python, made
+           by `python benchmarks/pysph_env.py`) on the same positions, one after the other in this run; where
+           that environment is missing, the section is skipped with one line saying how to get it;
   soluble  2D and 3D f64: the insoluble surfactant step against the soluble one (the same drop with the
            surfactant soluble in the bulk, Pe_b = Pe_s = 10: the same sub-steps), each against its own bare
            density pass, in SOLUBLE_REPEATS alternating pairs of processes; the soluble step's extra cost in
@@ -45,6 +46,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import pysph_env  # noqa: E402
 
 # The same shear box and particle layout for every step variant (2D 200 x 100 = 20 000 fluid particles,
 # 3D 64 x 32 x 32 = 65 536): "core" = the couette scene in the 8R x 4R (x 4R) box (no interface terms);
@@ -74,7 +78,6 @@ SOLUBLE_REPEATS = 3  # pairs (insoluble, soluble) per dimension; the machine's s
 SECTIONS = ("main", "kernels", "scaling", "pysph", "soluble")
 TARGETS = {"ratio_max": 1.5, "particle_steps_per_s_2d_min": 1.0e6, "clean_3d_f64_min": 0.5e6,
            "surfactant_3d_f64_min": 0.4e6, "thread_scaling_min": 1.8, "fluid_particles_3d_min": 60_000}
-PYSPH_PYTHON = "/work/pysph-venv/bin/python"
 
 
 def plain_periodic_setup(res, dim=3, h_factor=1.0, kernel="quintic"):
@@ -309,10 +312,30 @@ def run_child(cfg, arch, quick, prof):
     raise RuntimeError(f"benchmark child failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
 
 
+def runnable_sections(sections: list, pysph_python) -> tuple[list, list]:
+    """(the sections to run, a line for each one skipped): pysph needs its peer's environment
+    (pysph_env.missing); every other section runs."""
+    problem = pysph_env.missing(pysph_python) if "pysph" in sections else None
+    if problem is None:
+        return list(sections), []
+    return [s for s in sections if s != "pysph"], [f"throughput: skipping section pysph: {problem}"]
+
+
+def pysph_command(python, threads: int, quick: bool, positions: Path, out: Path) -> list:
+    """The PySPH run of run_pysph, run from the repository root: paths inside it relative to it, so that the
+    command a result records is the same on every clone."""
+    return [pysph_env.shown(python), "benchmarks/pysph_wcsph3d.py", "--positions", pysph_env.shown(positions),
+            "--steps", "10" if quick else "30", "--openmp", "--threads", str(threads), "--n-layers", "1",
+            "--out", pysph_env.shown(out)]
+
+
 def run_pysph(cfg, tisph_result, python, quick, work: Path) -> dict:
     """PySPH's WCSPHScheme on the positions tisph ran (same lattice, velocities, h, sound speed; dt = 0.25 h/c0,
     tisph's CFL limit at rest), in PySPH's own environment, with OpenMP on two threads and on one. Ghost
-    layers one support deep (--n-layers 1, the least that is correct: PySPH's default 2 only adds work)."""
+    layers one support deep (--n-layers 1, the least that is correct: PySPH's default 2 only adds work). Each
+    run's record keeps the command as run (pysph_command), not the interpreter's absolute path."""
+    import shlex
+
     import numpy as np
 
     setup = plain_periodic_setup(cfg["res"], cfg["dim"])
@@ -322,13 +345,11 @@ def run_pysph(cfg, tisph_result, python, quick, work: Path) -> dict:
     rows = []
     for threads in (2, 1):
         out = work / f"pysph_{threads}.json"
-        cmd = [python, str(ROOT / "benchmarks" / "pysph_wcsph3d.py"), "--positions", str(positions),
-               "--steps", "10" if quick else "30", "--openmp", "--threads", str(threads), "--n-layers", "1",
-               "--out", str(out)]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+        cmd = pysph_command(python, threads, quick, positions, out)
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
         if proc.returncode != 0:
             raise RuntimeError(f"PySPH run failed ({proc.returncode}):\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
-        rows.append(json.loads(out.read_text()) | {"omp_threads": threads})
+        rows.append(json.loads(out.read_text()) | {"omp_threads": threads, "command": shlex.join(cmd)})
         out.unlink()
     return {"runs": rows, "n": len(setup.x)}
 
@@ -466,7 +487,9 @@ def main(argv=None):
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated subset of {', '.join(SECTIONS)}")
     p.add_argument("--only", default=None, help="main section: e.g. 2d-f64 or 3d-f64-surfactant")
     p.add_argument("--no-profile", action="store_true", help="skip the kernel-profiler runs")
-    p.add_argument("--pysph-python", default=os.environ.get("PYSPH_PYTHON", PYSPH_PYTHON))
+    p.add_argument("--pysph-python", default=pysph_env.default_python(),
+                   help="Python of the PySPH environment (default $PYSPH_PYTHON, else .pysph-venv/bin/python: "
+                        f"`{pysph_env.HOW}` makes it)")
     p.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     p.add_argument("--profile", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -475,6 +498,11 @@ def main(argv=None):
     sections = args.sections.split(",")
     if set(sections) - set(SECTIONS):
         p.error(f"--sections: allowed {', '.join(SECTIONS)}")
+    sections, skipped = runnable_sections(sections, args.pysph_python)
+    for line in skipped:
+        print(line, file=sys.stderr, flush=True)
+    if not sections:
+        return 1  # nothing left to measure
     load_start = os.getloadavg()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -13,7 +13,9 @@ with other numerics, one process per run, one thread each, --jobs at a time:
   pysph        PySPH's own example of the same case (the equilibrium rod: La = 100, a 4R periodic box, equal
                densities and viscosities) with each of its five surface-tension schemes at R/dx 10 (and the
                Adami scheme, tisph's, also at 15), run by benchmarks/pysph_rod.py in PySPH's environment
-               (--pysph-python, default $PYSPH_PYTHON or /work/pysph-venv/bin/python), one after another
+               (--pysph-python, default $PYSPH_PYTHON or .pysph-venv/bin/python, made by `python
+               benchmarks/pysph_env.py`; where it is missing the part is skipped with one line saying how to
+               get it, and the other parts run), one after another
                after a one-step warm-up that compiles; error over the same window t in [5, 10] capillary
                times, measured the same way (a finished result in --work is reused); then tisph's default at
                the same resolutions again (`-with-pysph`, right after them), so that its wall time is taken
@@ -37,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import pysph_env  # noqa: E402
 from plotting import figure, finish  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -102,17 +105,29 @@ def window_stats(dp, exact) -> dict:
     return {"fluctuation": float(dp.std() / exact), "error_se": float(blocks.std(ddof=1) / np.sqrt(BLOCKS) / exact)}
 
 
+def runnable_parts(parts: list, pysph_python) -> tuple[list, list]:
+    """(the parts to run, a line for each one skipped): pysph needs its peer's environment (pysph_env.missing);
+    the other parts run."""
+    problem = pysph_env.missing(pysph_python) if "pysph" in parts else None
+    if problem is None:
+        return list(parts), []
+    return [p for p in parts if p != "pysph"], [f"time_vs_error: skipping part pysph: {problem}"]
+
+
 def pysph_row(python, scheme, res, work: Path) -> dict:
-    """One PySPH point: the example run by benchmarks/pysph_rod.py (reused when its result exists)."""
+    """One PySPH point: the example run by benchmarks/pysph_rod.py (reused when its result exists). It runs from
+    the repository root; the command it records names paths inside the repository relative to it."""
     out = work / f"pysph-rod-{scheme}-res{res:g}"
     result = out / "result.json"
-    script = str(ROOT / "benchmarks" / "pysph_rod.py")
+    script = "benchmarks/pysph_rod.py"
     args = ["--scheme", scheme, "--nx", str(int(4 * res)), "--tf", str(PYSPH_WINDOW[1] * 0.125)]
-    command = " ".join([python, "benchmarks/pysph_rod.py", *args, "--out", str(out)])
+    command = " ".join([pysph_env.shown(python), script, *args, "--out", pysph_env.shown(out)])
     if not (result.exists() and json.loads(result.read_text()).get("command") == command):
         env = dict(os.environ, OMP_NUM_THREADS="1")
-        for extra in (["--max-steps", "1", "--out", str(work / f"pysph-rod-{scheme}-warmup")], ["--out", str(out)]):
-            proc = subprocess.run([python, script, *args, *extra], env=env, capture_output=True, text=True)
+        for extra in (["--max-steps", "1", "--out", pysph_env.shown(work / f"pysph-rod-{scheme}-warmup")],
+                      ["--out", pysph_env.shown(out)]):
+            proc = subprocess.run([pysph_env.shown(python), script, *args, *extra], env=env, capture_output=True,
+                                  text=True, cwd=ROOT)
             if proc.returncode != 0:
                 return {"case": out.name, "status": f"failed ({proc.returncode}): {proc.stderr.strip()[-300:]}"}
         result.write_text(json.dumps(json.loads(result.read_text()) | {"command": command}) + "\n")
@@ -192,7 +207,9 @@ def plot_front(groups, front, path):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--parts", default="convergence,numerics,pysph")
-    ap.add_argument("--pysph-python", default=os.environ.get("PYSPH_PYTHON", "/work/pysph-venv/bin/python"))
+    ap.add_argument("--pysph-python", default=pysph_env.default_python(),
+                    help="Python of the PySPH environment (default $PYSPH_PYTHON, else .pysph-venv/bin/python: "
+                         f"`{pysph_env.HOW}` makes it)")
     ap.add_argument("--quick", action="store_true", help="two resolutions of two series, one of each variant")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--work", default=str(ROOT / "runs" / "validate-full" / "runs"),
@@ -202,7 +219,11 @@ def main():
     args = ap.parse_args()
     from tisph.validate import provenance, run_case
 
-    parts = args.parts.split(",")
+    parts, skipped = runnable_parts(args.parts.split(","), args.pysph_python)
+    for line in skipped:
+        print(line, file=sys.stderr, flush=True)
+    if not parts:
+        return 1  # nothing left to run
     todo = jobs(parts, args.quick)
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
@@ -255,4 +276,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -428,6 +428,49 @@ def test_a_failed_case_keeps_the_regime_it_reached(tmp_path, monkeypatch):
         assert {r["dir"]: r["regime"] for r in csv.DictReader(f)}["cases/Ca=0.4,Re=0.5"] == "breakup"
 
 
+# ---- the benchmarks' peer (PySPH) on a fresh clone: its section skipped with one line, the rest runs ----------
+def benchmark(name: str):
+    """benchmarks/NAME.py as a module (the benchmarks are scripts, not a package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(f"benchmark_{name}", ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_missing_pysph_environment_skips_only_its_section(tmp_path, monkeypatch):
+    """No PySPH environment (a fresh clone): throughput.py and time_vs_error.py drop the pysph section with one
+    line naming the script that makes it; a Python without PySPH is refused the same way; one that imports it
+    keeps the section. The default is the checkout's own .pysph-venv (git-ignored), not a path outside it."""
+    monkeypatch.delenv("PYSPH_PYTHON", raising=False)
+    env, throughput, time_vs_error = (benchmark(n) for n in ("pysph_env", "throughput", "time_vs_error"))
+    assert Path(env.default_python()) == ROOT / ".pysph-venv" / "bin" / "python"
+    assert ".pysph-venv/" in (ROOT / ".gitignore").read_text().split()
+    fake = tmp_path / "python"  # a "Python" whose `import pysph` succeeds
+    fake.write_text("#!/bin/sh\nexit 0\n")
+    fake.chmod(0o755)
+    for absent in (tmp_path / "no-venv" / "bin" / "python", sys.executable):  # missing; no PySPH in it
+        sections, lines = throughput.runnable_sections(["main", "pysph", "soluble"], absent)
+        assert sections == ["main", "soluble"] and len(lines) == 1
+        assert "skipping section pysph" in lines[0] and "python benchmarks/pysph_env.py" in lines[0], lines
+        parts, lines = time_vs_error.runnable_parts(["numerics", "pysph"], absent)
+        assert parts == ["numerics"] and len(lines) == 1 and "python benchmarks/pysph_env.py" in lines[0]
+    assert throughput.runnable_sections(["main", "pysph"], fake) == (["main", "pysph"], [])
+    assert time_vs_error.runnable_parts(["pysph"], fake) == (["pysph"], [])
+    assert throughput.runnable_sections(["main"], tmp_path / "none") == (["main"], [])  # not asked: not checked
+
+
+def test_benchmark_commands_name_repository_paths_relative_to_it():
+    env, throughput = benchmark("pysph_env"), benchmark("throughput")
+    cmd = throughput.pysph_command(ROOT / ".pysph-venv" / "bin" / "python", 2, False,
+                                   ROOT / "benchmarks" / "results" / "pysph_positions.npz",
+                                   ROOT / "benchmarks" / "results" / "pysph_2.json")
+    assert cmd[:4] == [".pysph-venv/bin/python", "benchmarks/pysph_wcsph3d.py", "--positions",
+                       "benchmarks/results/pysph_positions.npz"] and str(ROOT) not in " ".join(cmd)
+    assert env.shown("/opt/elsewhere/python") == "/opt/elsewhere/python" and env.shown("python3") == "python3"
+
+
 def executing(dask_worker) -> int:
     """The number of tasks a Dask worker is running now (client.run passes the worker)."""
     return len(dask_worker.state.executing)
