@@ -1,6 +1,8 @@
-"""Bad input: exit code 2, one line on stderr naming the parameter or option, and nothing written: one table
-of cases (the command line, live files, resume folders), each run in a folder holding an earlier run's files,
-which must stay byte for byte as they were (a fresh --out folder must not appear); the memory estimate.
+"""Bad input: exit code 2 (4 for a checkpoint --resume cannot continue from: checkpoint.EXIT_CHECKPOINT, on
+which `sweep` starts a case afresh), one line on stderr naming the parameter or option, and nothing written:
+one table of cases (the command line, live files, resume folders), each run in a folder holding an earlier
+run's files, which must stay byte for byte as they were (a fresh --out folder must not appear); the memory
+estimate.
 
 The table runs through the command line's entry point (cli.main) in this process: the same parsing, checks
 and messages as `python -m tisph run`, without a Taichi import per case. SUBPROCESS_CASES run again as real
@@ -116,6 +118,7 @@ def files_of(folder: Path) -> dict:
     return {str(p.relative_to(folder)): p.read_bytes() if p.is_file() else None for p in sorted(folder.rglob("*"))}
 
 
+UNUSABLE_CHECKPOINT = ("resume-checkpoint-garbage", "resume-checkpoint-truncated", "resume-checkpoint-wrong-run")
 SUBPROCESS_CASES = ("unknown-scene", "t-end-text", "resume-checkpoint-garbage", "live-out-of-range")
 
 
@@ -152,9 +155,10 @@ def run_bad_input(root: Path, case: str, subprocess: bool = False):
     return code, stderr, before, files_of(tmp)
 
 
-def assert_refused(result, needle):
+def assert_refused(result, case):
     code, stderr, before, after = result
-    assert code == 2, stderr
+    needle = BAD_INPUTS[case][1]
+    assert code == (checkpoint.EXIT_CHECKPOINT if case in UNUSABLE_CHECKPOINT else 2), stderr
     lines = stderr.strip().splitlines()
     assert len(lines) == 1, stderr
     assert lines[0].startswith("error: ") and needle in lines[0], lines[0]
@@ -162,14 +166,14 @@ def assert_refused(result, needle):
 
 
 @pytest.mark.parametrize("case", BAD_INPUTS)
-def test_bad_input_exits_2_with_one_line_and_leaves_output_intact(tmp_path, case):
-    assert_refused(run_bad_input(tmp_path, case), BAD_INPUTS[case][1])
+def test_bad_input_is_refused_with_one_line_and_leaves_output_intact(tmp_path, case):
+    assert_refused(run_bad_input(tmp_path, case), case)
 
 
 @pytest.mark.parametrize("case", SUBPROCESS_CASES)
-def test_bad_input_in_a_process_exits_2_with_one_line(tmp_path, case):
+def test_bad_input_in_a_process_is_refused_with_one_line(tmp_path, case):
     """The same cases as `python -m tisph run` processes: an argparse error, a scene, a resume, a live file."""
-    assert_refused(run_bad_input(tmp_path, case, subprocess=True), BAD_INPUTS[case][1])
+    assert_refused(run_bad_input(tmp_path, case, subprocess=True), case)
 
 
 def test_res_400_in_3d_is_refused_by_the_memory_estimate_without_building(tmp_path):

@@ -80,6 +80,19 @@ def test_runner_exit_3_keeps_last_good_state(tmp_path, monkeypatch):
     assert 0 < int(state["step"]) < 5 and state["x"].shape == (200 + 60, 2)
 
 
+def test_a_failed_drop_run_keeps_the_regime_it_reached(tmp_path, monkeypatch):
+    """A drop run that fails (a NaN at step 5) reports, beside the failure, the regime of the rows written
+    before it (tisph/regime.py), as the sweep's table does: a drop at rest after four steps is steady."""
+    from tisph import cli
+
+    monkeypatch.setattr(tisph.run, "Solver", CorruptedSolver)
+    out = tmp_path / "out"
+    code = cli.main(["run", "shear_drop", "--res", "5", "--set", "Lx=3", "--set", "Lz=3", "--t-end", "0.1",
+                     "--output-interval", "1e-4", "--out", str(out), "--no-render", "--quiet"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 3 and summary["status"] == "failed" and summary["regime"] == "steady"
+
+
 def test_runner_exit_3_on_a_list_overflow(tmp_path, monkeypatch):
     """A list overflow ends the run as a numerical failure: exit 3, the message in summary.json, the last good
     state kept."""

@@ -157,9 +157,15 @@ class NeighbourGrid:
 
     @ti.func
     def cell_coord(self, p):
+        """Integer cell coordinates of p; a non-finite or far-off coordinate (a blown-up particle, which the
+        solver's check reports after the step) goes to cell 0: a float-to-int cast of NaN is undefined and
+        indexed memory far outside the grid (a segmentation fault instead of exit 3)."""
         c = ti.Vector([0] * self.dim)
         for a in ti.static(range(self.dim)):
-            c[a] = ti.cast(ti.floor((p[a] - self.origin[a]) / self.cell_size[a]), ti.i32)
+            q = (p[a] - self.origin[a]) / self.cell_size[a]
+            if not abs(q) < 1e9:  # NaN compares false
+                q = 0.0
+            c[a] = ti.cast(ti.floor(q), ti.i32)
         return c
 
     @ti.func

@@ -381,6 +381,8 @@ class Runner:
             out["failure"] = failure
         if status != "failed":
             out.update(self.prep.scene.metrics(sim, self.prep.values, self.history))
+        else:  # the failed state is no measurement, the rows before it are: e.g. the regime reached so far
+            out.update(self.prep.scene.history_columns(self.history))
         return out
 
 
