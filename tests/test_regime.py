@@ -310,6 +310,7 @@ def read_rows(out):
                 for row in csv.DictReader(f)]
 
 
+@pytest.mark.slow
 def test_real_runs_breakup_and_steady_and_resume_reproduces_the_columns(tmp_path):
     assert run_in_process(*BREAKUP, "--out", tmp_path / "whole") == 0
     summary = json.loads((tmp_path / "whole" / "summary.json").read_text())

@@ -18,13 +18,12 @@ import numpy as np
 import pytest
 
 from builders import EMPTY_RUNNER
-from launch import tisph
+from launch import ROOT, tisph
+from pictures import not_blank
 from tisph import checkpoint, regime, scenes, sweep_spec
 from tisph import sweep as sweep_module
 from tisph.cli import main
 from tisph.params import InputError
-
-ROOT = Path(__file__).resolve().parent.parent
 
 # clean drop (no surfactant kernels to compile), 2D, R/dx = 5: ~4 s a case on one thread, mostly compiling
 TINY = """scene = "shear_drop"
@@ -179,6 +178,7 @@ def mtimes(out: Path) -> dict:
     return {name: (out / "cases" / name / "summary.json").stat().st_mtime_ns for name in NAMES}
 
 
+@pytest.mark.slow
 def test_local_sweep_skips_finished_and_resumes(tmp_path):
     out = tmp_path / "out"
     spec = write(tmp_path, TINY.format(t_end=0.05))
@@ -192,7 +192,7 @@ def test_local_sweep_skips_finished_and_resumes(tmp_path):
     record = json.loads((out / "sweep.json").read_text())
     assert record["axes"] == ["Ca", "Re"] and len(record["rows"]) == 4 and record["commit"] is not None
     assert all(r["D"] is not None for r in record["rows"])
-    assert (out / "map.png").stat().st_size > 1000
+    assert not_blank(out / "map.png")
     assert any(line.split()[:3] == ["Ca", "Re", "status"] for line in proc.stdout.splitlines())  # the table
     config = json.loads((out / "cases" / "Ca=0.4,Re=0.5" / "config.json").read_text())
     assert config["parameters"]["viscosity_ratio"] == 0.5 and config["parameters"]["Ca"] == 0.4  # derived
@@ -265,7 +265,7 @@ def test_single_axis_map_and_categories(tmp_path):
     rows = [sweep_module.case_row(c, tmp_path / "out" / "cases" / c.name) for c in plan.cases]
     assert [r["status"] for r in rows] == ["not run"] * 3
     sweep_module.draw_map(plan, rows, tmp_path / "map.png")
-    assert (tmp_path / "map.png").stat().st_size > 1000
+    assert not_blank(tmp_path / "map.png")
 
 
 def test_map_only_and_the_spec_check_build_nothing_and_leave_memory_to_the_run(tmp_path, client_builds_nothing):
@@ -283,7 +283,7 @@ def test_map_only_and_the_spec_check_build_nothing_and_leave_memory_to_the_run(t
         (folder / "summary.json").write_text(json.dumps({"status": "ok", "regime": "breakup", "D": 0.5}))
     assert sweep_module.sweep(spec, out, map_only=True) == 0
     rows = json.loads((out / "sweep.json").read_text())["rows"]
-    assert [r["regime"] for r in rows] == ["breakup"] * 4 and (out / "map.png").stat().st_size > 1000
+    assert [r["regime"] for r in rows] == ["breakup"] * 4 and not_blank(out / "map.png")
 
 
 CHECK_BUILD_CASES = [  # scene, dim, res, values: what scene.build refuses, with the same message
@@ -476,6 +476,7 @@ def executing(dask_worker) -> int:
     return len(dask_worker.state.executing)
 
 
+@pytest.mark.slow
 def test_dask_sweep_survives_a_killed_worker(tmp_path):
     """Two local Dask worker processes (loopback, no dashboard); one is SIGKILLed while it runs a case. Dask
     reruns that task elsewhere; the case's folder lock makes the rerun wait for the orphaned run and take its
