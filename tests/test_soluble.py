@@ -1,8 +1,10 @@
-"""Soluble surfactant (tisph/soluble.py; docs/equations.md SB, SX): Langmuir equilibrium is kept, well-mixed
-exchange follows the kinetic ODE, bulk diffusion decays at the analytic rate at two resolutions, the total
-sum m_s + sum m_b is conserved to round-off in 2D, 3D and the half box, and C, Gamma stay >= 0 where the
-limiters act."""
+"""Soluble surfactant (tisph/soluble.py; docs/equations.md SB, SX, SXT): Langmuir equilibrium is kept, also with
+a fast exchange (the exchange's step limit, SXT, against the linearised exchange built here from the
+positions), well-mixed exchange follows the kinetic ODE, bulk diffusion decays at the analytic rate at two
+resolutions, the total sum m_s + sum m_b is conserved to round-off in 2D, 3D and the half box, C and Gamma
+stay >= 0 where the limiters act, and the live Bi reaches the coefficients and the dt limit."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -44,18 +46,31 @@ def run_scene(overrides, dim, res, t_end, every=10):
     return scene, values, sim, history, scene.metrics(sim, values, history)
 
 
+def quintic(q, dim):
+    """The quintic spline W and dW/dr at h = 1 (K), written out here as an independent reference."""
+    sigma = {2: 7.0 / (478.0 * math.pi), 3: 1.0 / (120.0 * math.pi)}[dim]
+    w = sum(c * np.where(q < a, (a - q) ** 5, 0.0) for a, c in ((3, 1), (2, -6), (1, 15)))
+    dw = sum(-5 * c * np.where(q < a, (a - q) ** 4, 0.0) for a, c in ((3, 1), (2, -6), (1, 15)))
+    return sigma * w, sigma * dw
+
+
 def test_parameters_and_derived_constants():
-    """k_d = Bi, C_eq = Gamma0 / h_a and k_a = Bi h_a / (Gamma_inf - Gamma0): Gamma0 is the Langmuir equilibrium
-    of C_eq; the dt limits follow; the insoluble default builds no bulk model; gamma0 >= gamma_inf refused."""
+    """k_d = Bi and C_eq = Gamma0 / h_a (the definitions of the numbers); Gamma0 is the Langmuir equilibrium
+    of C_eq; the bulk diffusion limit against a direct sum over the lattice (quintic written out here); the
+    sub-step limit is the smallest; the insoluble default builds no bulk model; gamma0 >= gamma_inf refused.
+    (The exchange's limit is checked against the linearised exchange in test_exchange_dt_bounds_the_
+    linearised_exchange, its live change in test_live_biot_number.)"""
     _, values, setup = build("shear_drop", {"gamma0": 1.0, "soluble_in": "bulk", "Bi": 2.0, "Pe_b": 5.0,
                                             "adsorption_depth": 0.5}, 2, 5)
     model = setup.surfactant.soluble
     assert model.carriers == (0,) and model.k_d == 2.0 and model.c_eq == 2.0
-    assert model.k_a == pytest.approx(2.0 * 0.5 / (3.0 - 1.0))
     assert model.equilibrium_gamma(model.c_eq) == pytest.approx(1.0, rel=1e-14)
     num = derive(setup)
-    assert num.dt_exchange == pytest.approx(1.0 / (model.k_a * model.c_eq + model.k_d))
-    assert num.dt_bulk_diffusion == pytest.approx(0.5 / (2.0 * 0.2 * 1.3776399350540194 / setup.h**2), rel=1e-9)
+    h, dx = setup.h, setup.dx
+    offsets = np.stack(np.meshgrid(np.arange(-4, 5), np.arange(-4, 5)), -1).reshape(-1, 2)
+    r = np.linalg.norm(offsets[np.any(offsets != 0, axis=1)], axis=1) * dx
+    pair_sum = np.sum(np.abs(quintic(r / h, 2)[1] / h**3) / r) * dx**2  # sum_j dx^d |dW/dr| / r
+    assert num.dt_bulk_diffusion == pytest.approx(0.5 / (2.0 * (1.0 / values["Pe_b"]) * pair_sum), rel=1e-12)
     assert num.dt_surfactant == min(0.125 * setup.h**2 * values["Pe_s"], num.dt_bulk_diffusion, num.dt_exchange)
     assert build("shear_drop", {"gamma0": 1.0}, 2, 5)[2].surfactant.soluble is None
     with pytest.raises(InputError, match="'gamma0' = 1 must be below 'gamma_inf' = 0.5"):
@@ -146,39 +161,158 @@ def test_total_surfactant_conserved_to_round_off(ti_cpu, dim, res, steps, overri
     assert out["bulk_c_min"] >= 0.0 and out["gamma_min"] >= -1e-12
 
 
+def current_state(sim):
+    """(Gamma = m_s / A of every particle with a normal, C = m_b / V of every carrier, the carriers' C_s,i
+    weights) from the masses after the step: the `gamma` field (and gamma_min/max in measure()) holds the Gamma
+    that the last sub-step's rates used, one update behind the masses."""
+    snap = sim.snapshot()
+    band, carrier = snap["has_normal"] == 1, snap["bulk_carrier"]
+    return snap, snap["surfactant_mass"][band] / snap["area"][band], snap["bulk_mass"][carrier] / snap["vol"][carrier]
+
+
+FAST_EXCHANGE = [  # (dim, res, box, overrides): the regime where the exchange's carrier side sets the step
+    (2, 8, 4.0, {"Bi": 500.0}),
+    (2, 8, 4.0, {"Bi": 1000.0}),
+    (2, 8, 4.0, {"Bi": 20.0, "adsorption_depth": 100.0}),
+    pytest.param(3, 5, 3.4, {"Bi": 500.0}, marks=pytest.mark.slow),
+    pytest.param(3, 5, 3.4, {"Bi": 1000.0}, marks=pytest.mark.slow),
+    pytest.param(3, 5, 3.4, {"Bi": 20.0, "adsorption_depth": 100.0}, marks=pytest.mark.slow),
+]
+
+
+@pytest.mark.parametrize("dim, res, box, overrides", FAST_EXCHANGE,
+                         ids=["2d-Bi500", "2d-Bi1000", "2d-Bi20-ha100", "3d-Bi500", "3d-Bi1000", "3d-Bi20-ha100"])
+def test_fast_exchange_keeps_the_equilibrium(ti_cpu, dim, res, box, overrides):
+    """A drop at rest in Langmuir equilibrium (Gamma0, C_eq in the suspending liquid) with a fast exchange
+    stays there to t = 0.05: mean Gamma within 2 % of Gamma0, every particle's Gamma >= 0.9 Gamma0, every
+    carrier's C >= 0.9 C_eq. With the exchange limit of the interface side alone, 1/(k_a C_eq + k_d), the
+    explicit exchange between Gamma and the carriers next to the interface (each holding ~dx C per unit
+    area) oscillates and the limiters clamp it into a cycle: carriers at C = 0, Gamma 0.42-1.2 Gamma0 (SXT)."""
+    scene, values, setup = build("soluble_drop", {"soluble_in": "bulk", "box": box, **overrides}, dim, res)
+    sim = solver(setup, values)
+    model, total0 = setup.surfactant.soluble, sim.surfactant_total()
+    while sim.t < 0.05:
+        sim.step()
+    _, gamma, c = current_state(sim)
+    mean = sim.measure()["gamma_mean"]
+    print(f"{sim.steps} steps x {sim.numerics.surfactant_substeps(sim.next_dt())} sub-steps: mean Gamma {mean:.4f}, "
+          f"Gamma {gamma.min():.4f}-{gamma.max():.4f}, C/C_eq {c.min() / model.c_eq:.4f}-{c.max() / model.c_eq:.4f}")
+    assert mean == pytest.approx(1.0, abs=0.02)
+    assert gamma.min() >= 0.9
+    assert c.min() >= 0.9 * model.c_eq
+    assert abs(sim.surfactant_total() / total0 - 1.0) < 1e-13
+
+
+def exchange_weights(sim, carrier):
+    """(i, j, W_ij) over the pairs of an interface particle i and a carrier j in reach (i = j included), from
+    the positions (scipy's periodic k-d tree and the quintic written out here), in snapshot order."""
+    from scipy.spatial import cKDTree
+
+    snap, st = sim.snapshot(), sim.setup
+    lo, hi = np.asarray(st.box_lo), np.asarray(st.box_hi)
+    pairs = cKDTree(snap["x"] - lo, boxsize=hi - lo).query_pairs(3.0 * st.h, output_type="ndarray")
+    n = len(snap["x"])
+    i, j = np.r_[pairs[:, 0], pairs[:, 1], np.arange(n)], np.r_[pairs[:, 1], pairs[:, 0], np.arange(n)]
+    r = snap["x"][i] - snap["x"][j]
+    r -= (hi - lo) * np.round(r / (hi - lo))
+    w = quintic(np.linalg.norm(r, axis=1) / st.h, sim.dim)[0] / st.h**sim.dim
+    keep = (snap["has_normal"][i] == 1) & carrier[j]
+    return snap, i[keep], j[keep], w[keep]
+
+
+def test_exchange_dt_bounds_the_linearised_exchange(ti_cpu):
+    """The exchange (SX) linearised about the equilibrium, in the masses m_s,i and m_b,j of the initial drop,
+    built here from the positions: d(dm_s,i/dt)/dm_s,i = -(k_a C_eq + k_d), d(dm_s,i/dt)/dm_b,j = W_ij A_i k_a
+    (Gamma_inf - Gamma0) / S_i, and the carriers' columns that conserve the total. Its spectral radius rho
+    times dt_exchange is <= 1 (an explicit step does not overshoot) and > 0.8 (the limit is not needlessly
+    small), for each carrier choice; the interface-only limit 1/(k_a C_eq + k_d) gives rho dt > 2 (unstable).
+    Measured: rho dt 0.90 (bulk), 0.94 (drop), 0.90 (both); with the interface-only limit 6.2, 6.5, 2.8."""
+    overrides = {"Bi": 100.0}
+    _, values, setup = build("soluble_drop", {**overrides, "soluble_in": "both"}, 2, 8)
+    sim = solver(setup, values)
+    for soluble_in in ("bulk", "drop", "both"):
+        _, _, st = build("soluble_drop", {**overrides, "soluble_in": soluble_in}, 2, 8)
+        model, num = st.surfactant.soluble, derive(st)
+        phase = sim.snapshot()["phase"]
+        snap, i, j, w = exchange_weights(sim, (sim.snapshot()["kind"] == FLUID) & np.isin(phase, model.carriers))
+        vol, area = snap["vol"], snap["area"]
+        weight = np.bincount(i, w * vol[j], len(vol))  # S_i
+        rate_s = model.k_a * model.c_eq + model.k_d
+        coupling = w / weight[i] * area[i] * model.k_a * (model.gamma_inf - 1.0)  # Gamma0 = 1
+        surface, bulk = np.unique(i), np.unique(j)
+        row_s, row_b = np.searchsorted(surface, i), len(surface) + np.searchsorted(bulk, j)
+        jac = np.zeros((len(surface) + len(bulk),) * 2)
+        jac[row_s, row_s] = -rate_s
+        np.add.at(jac, (row_s, row_b), coupling)
+        np.add.at(jac, (row_b, row_b), -coupling)
+        np.add.at(jac, (row_b, row_s), w * vol[j] / weight[i] * rate_s)
+        assert np.allclose(jac.sum(axis=0), 0.0, atol=1e-10 * np.max(np.abs(jac)))  # conservative
+        rho = float(np.max(np.abs(np.linalg.eigvals(jac))))
+        print(f"{soluble_in}: rho dt_exchange {rho * num.dt_exchange:.3f}, interface-only {rho / rate_s:.3f}")
+        assert 0.8 < rho * num.dt_exchange <= 1.0
+        assert rho / rate_s > 2.0
+
+
 def test_limiters_keep_c_and_gamma_non_negative(ti_cpu):
     """A hungry interface on a thin bulk: adsorption depth 100 (C_eq = 0.01, k_a = 50 Bi), Bi = 20, the drop's
-    bulk starting at 5 C_eq: the exchange would empty carriers next to the interface within one step, so the
-    bulk limiter acts; C and Gamma stay >= 0 and the total is conserved."""
-    scene, values, setup = build("soluble_drop", {"adsorption_depth": 100.0, "Bi": 20.0, "bulk_start": 5.0}, 2, 8)
-    sim = solver(setup, values)
+    bulk starting at 5 C_eq, Pe_b = 0.1. At the derived sub-step the interface takes up the excess without a
+    cycle: by t = 0.03 mean Gamma is within 0.3 % of the Langmuir equilibrium of the total mass (the end state
+    of the well-mixed ODE, scenes/soluble_drop.py, A; the interface holds 600x the bulk), and no carrier is
+    below 0.9 of that equilibrium's C (the bulk comes down from 5 C_eq, the carriers next to the interface
+    first; the rest is still diffusing in), C and Gamma >= 0, the total conserved. Measured: mean Gamma -0.05 %,
+    carriers' C 0.997-1.40 of the equilibrium; with the interface-only exchange limit 1/(k_a C_eq + k_d)
+    carriers at C = 0 next to carriers at 2.9x. At the sub-step of that limit (Pe_b = 1: then bulk diffusion's
+    limit binds, ~50x the exchange's) adsorption empties the carriers next to the interface in one sub-step:
+    the bulk limiter acts, and C, Gamma >= 0 and the total still hold."""
+    overrides = {"adsorption_depth": 100.0, "Bi": 20.0, "bulk_start": 5.0, "Pe_b": 0.1}
+    *_, sim, history, out = run_scene(overrides, 2, 8, 0.03, every=4)
+    _, gamma, c = current_state(sim)
+    scale = out["c_final_ode"]
+    print(f"derived sub-step: Gamma {out['gamma_final']:.5f} (equilibrium {out['gamma_final_ode']:.5f}), carriers' "
+          f"C / equilibrium {c.min() / scale:.4f}-{c.max() / scale:.4f}; particles' Gamma {gamma.min():.4f}-"
+          f"{gamma.max():.4f}")
+    assert out["kinetics_change"] > 0.02
+    assert out["gamma_final"] == pytest.approx(out["gamma_final_ode"], rel=3e-3)
+    assert c.min() >= 0.9 * scale and gamma.min() >= 0.0
+    assert abs(out["surfactant_total_rel_drift"]) < 1e-13
+
+    scene, values, setup = build("soluble_drop", {**overrides, "Pe_b": 1.0}, 2, 8)
+    num = derive(setup, values["dt_factor"], values["density_variation"])
+    interface_only = min(num.dt_bulk_diffusion, 1.0 / setup.surfactant.soluble.relaxation_rate,
+                         0.125 * setup.h**2 * values["Pe_s"])
+    sim = Solver(setup, replace(num, dt_surfactant=interface_only), values["density_error_bound"])
     total0, acted, c_min, g_min = sim.surfactant_total(), False, math.inf, math.inf
     partners = sim.bulk.partners
-    for _ in range(60):
+    for _ in range(10):
         sim.step()
         n = sim.bulk.n_partners[None]
         acted |= bool(np.min(sim.bulk.limiter.to_numpy()[partners.to_numpy()[:n]]) < 1.0)
         out = sim.measure()
         c_min, g_min = min(c_min, out["bulk_c_min"]), min(g_min, out["gamma_min"])
-    print(f"limiter acted: {acted}; C_min {c_min:.3g}, Gamma_min {g_min:.3g}")
+    _, gamma, c = current_state(sim)
+    c_min, g_min = min(c_min, c.min()), min(g_min, gamma.min())
+    print(f"sub-step {interface_only:.3g} ({interface_only / num.dt_exchange:.0f}x dt_exchange): limiter acted: "
+          f"{acted}; C_min {c_min:.3g}, Gamma_min {g_min:.3g}")
     assert acted
     assert c_min >= -1e-15 and g_min >= -1e-12
     assert sim.surfactant_total() / total0 - 1.0 == pytest.approx(0.0, abs=1e-13)
 
 
 def test_live_biot_number(ti_cpu):
-    """Bi is live: a change reaches the exchange coefficients (k_d and k_a together, so Gamma0 stays the
-    equilibrium) and the sub-step limit, without a rebuild; adsorption_depth is structural."""
+    """Bi is live: a change reaches the exchange coefficients (k_d and k_a together, 4x for Bi 1 -> 4, so
+    Gamma0 stays the equilibrium) and the sub-step limit (every exchange rate is proportional to Bi at a
+    fixed h_a and coverage, so dt_exchange falls 4x), without a rebuild; adsorption_depth is structural."""
     from tisph.live import LiveParameters
 
     scene, values, setup = build("shear_drop", {"gamma0": 1.0, "soluble_in": "bulk", "Bi": 1.0}, 2, 5)
     sim = solver(setup, values)
     live = LiveParameters(scene, values, 2, 5, sim)
+    k_a, dt_exchange = sim.bulk.coef[None].k_a, sim.numerics.dt_exchange
     live.set(Bi=4.0)
     model = sim.setup.surfactant.soluble
-    assert sim.bulk.coef[None].k_d == 4.0 and sim.bulk.coef[None].k_a == pytest.approx(model.k_a)
+    assert sim.bulk.coef[None].k_d == 4.0 and sim.bulk.coef[None].k_a == pytest.approx(4.0 * k_a, rel=1e-14)
     assert model.equilibrium_gamma(model.c_eq) == pytest.approx(1.0)
-    assert sim.numerics.dt_exchange == pytest.approx(1.0 / model.relaxation_rate)
+    assert sim.numerics.dt_exchange == pytest.approx(dt_exchange / 4.0, rel=1e-14)
     with pytest.raises(InputError, match="structural"):
         live.set(adsorption_depth=2.0)
 

@@ -15,8 +15,13 @@
   Re = 1: 5x below the viscous limit), and a sub-step costs a fraction of a fluid step.
 - Soluble surfactant (soluble.py) adds two limits to the sub-steps: bulk diffusion, half the positivity limit
   of its pair form, dt 2 D_b sum_j V_j |F_ij| <= 1, on the lattice (Kernel.lattice_pair_sum), so C stays >= 0
-  for local volume sums up to twice the lattice's; and the exchange, 1 / (k_a C_eq + k_d), beyond which an
-  explicit step overshoots the Langmuir equilibrium it relaxes to.
+  for local volume sums up to twice the lattice's; and the exchange (SXT), 1 / (k_a C_eq + k_d + k_a (Gamma_inf
+  - Gamma0) L), beyond which an explicit step overshoots the Langmuir equilibrium it relaxes to. The first two
+  terms are the interface's rate with the bulk held fixed; the last is the rate of a carrier next to the
+  interface, which holds about dx C per unit area, not h_a C: L = max_j sum_i A_i W_ij / S_i on the lattice
+  (soluble.lattice_carrier_sum, 1.10/dx in 2D and 1.24/dx in 3D for the quintic at h = dx): the limit is 8x
+  (R/dx = 10) to 16x (R/dx = 20) below the interface's alone at the defaults and h_a = R.
+  `surfactant_substeps_max` (saved with the derived numerics) is the sub-step count of the largest fluid step.
 """
 from __future__ import annotations
 
@@ -25,6 +30,7 @@ from dataclasses import asdict, dataclass, replace
 
 from .kernel import SUPPORT_FACTOR, Kernel
 from .model import Setup
+from .soluble import lattice_carrier_sum
 
 EOS_EXPONENT = 7.0  # EOS exponent (P3)
 
@@ -66,8 +72,14 @@ class Numerics:
         limit = self.dt_factor * self.dt_surfactant
         return 1 if limit == math.inf else max(1, math.ceil(dt / limit * (1.0 - 1e-12)))
 
+    @property
+    def surfactant_substeps_max(self) -> int:
+        """The sub-steps of a fluid step at the largest dt it can take (at rest: CFL, viscous and capillary limit
+        at alpha; a larger alpha_max or any speed only shortens the step): the most a step runs."""
+        return self.surfactant_substeps(self.dt_factor * min(self.dt_cfl0, self.dt_viscous, self.dt_surface_tension))
+
     def as_dict(self) -> dict:
-        return asdict(self)
+        return asdict(self) | {"surfactant_substeps_max": self.surfactant_substeps_max}
 
 
 def surface_tension_dt(num: Numerics, alpha_max: float) -> float:
@@ -82,13 +94,20 @@ def surfactant_dt(setup: Setup, h: float) -> float:
     return 0.125 * h**2 / d_max if d_max > 0 else math.inf
 
 
+def exchange_carrier_sum(setup: Setup, h: float) -> float:
+    """L of the exchange limit (SXT): soluble.lattice_carrier_sum for this set-up's kernel, densities (the
+    colour gradient weights them) and carrier phases."""
+    densities = tuple(float(p.rho0) for p in setup.phases)
+    return lattice_carrier_sum(setup.dim, h, setup.dx, setup.kernel, densities, setup.surfactant.soluble.carriers)
+
+
 def soluble_dts(setup: Setup, h: float) -> tuple[float, float]:
-    """(bulk diffusion, exchange) limits of a soluble surfactant; (inf, inf) without one."""
+    """(bulk diffusion, exchange) limits of a soluble surfactant (DT, SXT); (inf, inf) without one."""
     soluble = setup.surfactant.soluble if setup.surfactant is not None else None
     if soluble is None:
         return math.inf, math.inf
     pair_sum = Kernel(setup.dim, h, setup.kernel).lattice_pair_sum(setup.dx)
-    d_b, rate = soluble.bulk_diffusivity, soluble.relaxation_rate
+    d_b, rate = soluble.bulk_diffusivity, soluble.exchange_rate(exchange_carrier_sum(setup, h))
     return (0.5 / (2.0 * d_b * pair_sum) if d_b > 0 else math.inf), (1.0 / rate if rate > 0 else math.inf)
 
 

@@ -1,5 +1,5 @@
 """Soluble surfactant: a bulk concentration C on the carrier phase, bulk diffusion, and Langmuir exchange with
-the interface (docs/equations.md, SB and SX). Beyond the paper (its conclusion names the step; Adami, Hu &
+the interface (docs/equations.md, SB, SX and SXT). Beyond the paper (its conclusion names the step; Adami, Hu &
 Adams 2010, JCP 229:1909 treat adsorption).
 
 - Bulk mass m_b,i on every fluid particle of a carrier phase; C_i = m_b,i / V_i. Advection is the particles'.
@@ -22,13 +22,24 @@ Adams 2010, JCP 229:1909 treat adsorption).
   step's diffusion can pay), f_ij < 0 by interface particle i and scaled by its surface limiter, whose
   outflow includes sum_j max(-f_ij, 0). Both scalings keep the pair conservative; near equilibrium the net
   pair fluxes are small and no limiter acts.
+- Time step (SXT): the explicit exchange relaxes the interface at k_a C_s + k_d with the bulk held fixed, and a
+  carrier next to the interface, which holds about dx C per unit area (not h_a C), at k_a (Gamma_inf - Gamma)
+  sum_i A_i W_ij / S_i ~ 1/dx: 7-15x faster at the defaults, h_a = R and R/dx 10-20. Their sum bounds every
+  rate of the linearised exchange, and its inverse is the exchange's sub-step limit (numerics.soluble_dts),
+  with the carriers' sum taken on the lattice (lattice_carrier_sum). Past it an explicit sub-step overshoots,
+  and past twice it the exchange between Gamma and the first carriers oscillates, which the limiters clamp
+  into a cycle (carriers at C = 0, Gamma 0.4-1.2 Gamma0) that neither positivity nor conservation notices.
 - All of it compiles only for a scene with a soluble surfactant (Solver.has_bulk, ti.static).
 """
+import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import taichi as ti
 
+from .interface import NORMAL_THRESHOLD
+from .kernel import SUPPORT_FACTOR, Kernel
 from .model import FLUID
 
 CARRIERS = ("none", "bulk", "drop", "both")  # the phase(s) with bulk surfactant; none: insoluble
@@ -58,8 +69,78 @@ class SolubleModel:
 
     @property
     def relaxation_rate(self) -> float:
-        """k_a C_eq + k_d: the rate at which Gamma relaxes to equilibrium at C_eq (the exchange's dt limit)."""
+        """k_a C_eq + k_d: the rate at which Gamma relaxes to equilibrium at C_eq with the bulk held fixed (the
+        interface's side of the exchange's dt limit, SXT)."""
         return self.k_a * self.c_eq + self.k_d
+
+    def carrier_rate(self, carrier_sum: float) -> float:
+        """k_a (Gamma_inf - Gamma_eq) L: the rate at which a carrier next to the interface is emptied or filled
+        by the exchange at equilibrium, L = max_j sum_i A_i W_ij / S_i (lattice_carrier_sum; SXT)."""
+        return self.k_a * (self.gamma_inf - float(self.equilibrium_gamma(self.c_eq))) * carrier_sum
+
+    def exchange_rate(self, carrier_sum: float) -> float:
+        """relaxation_rate + carrier_rate: a bound on the fastest rate of the exchange linearised about the
+        equilibrium (SXT); 1 / exchange_rate is the exchange's dt limit."""
+        return self.relaxation_rate + self.carrier_rate(carrier_sum)
+
+
+def lattice_orientations(dim: int) -> list:
+    """The flat interfaces lattice_carrier_sum tries: unit normals over the lattice's fundamental domain
+    (0 <= n_1 <= n_2 in 2D, 0 <= n_1 <= n_2 <= n_3 in 3D; the cubic symmetries give the rest), the axis
+    included. (The plane's offset from the lattice points does not matter: a tilted plane meets every offset
+    somewhere, and one along an axis cuts the lattice between the same two layers at every offset.)"""
+    if dim == 2:
+        angles = [0.0] + [math.radians(45.0 * (k + 0.5) / 12) for k in range(12)]
+        normals = [np.array([math.sin(a), math.cos(a)]) for a in angles]
+    else:
+        tilts = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9)
+        normals = [np.array([a, b, 1.0]) / math.sqrt(a * a + b * b + 1.0) for b in tilts for a in tilts if a <= b]
+    return normals
+
+
+@functools.lru_cache(maxsize=32)
+def lattice_carrier_sum(dim: int, h: float, dx: float, kernel: str = "quintic", densities: tuple = (1.0, 1.0),
+                        carriers: tuple = (0,)) -> float:
+    """L = max over carriers j of sum_i A_i W_ij / S_i (i over the interface particles in reach, j itself
+    included if it has a normal; SXT), on the full lattice of spacing dx cut by a flat interface between phase
+    0 and phase 1, the largest over lattice_orientations. Everything as the code computes it: V = 1/sum W (P7),
+    grad c with the density-weighted c~_ij and the normal threshold (CG, interface.py), S_i = sum_j W_ij V_j
+    over the carriers (SX). A tilted plane cuts the lattice in steps, and a carrier at a step's corner sees
+    more interface than one on a plane along an axis (2D quintic, h = dx: L dx = 0.826 along an axis, 1.10
+    at the steps). 1/length: the carrier's exchange rate is k_a (Gamma_inf - Gamma) L."""
+    k = Kernel(dim, h, kernel)
+    reach = int(math.ceil(SUPPORT_FACTOR[kernel] * h / dx))
+    side = np.arange(-reach, reach + 1)
+    offsets = np.stack(np.meshgrid(*([side] * dim), indexing="ij"), -1).reshape(-1, dim)
+    dist = np.linalg.norm(offsets, axis=1) * dx
+    near = (dist > 0.0) & (dist < SUPPORT_FACTOR[kernel] * h)
+    offsets, dist = offsets[near], dist[near]
+    w, f, w0 = k.w_numpy(dist), k.dw_dr_numpy(dist) / dist, float(k.w_numpy(0.0))
+    vol = 1.0 / (w0 + float(np.sum(w)))  # V_i = 1 / sum_j W_ij (P7), the same at every lattice point
+    inner = reach  # carriers j with |p|_inf <= inner; their partners i within inner + reach; phases beyond
+    outer = inner + 2 * reach
+    axis = np.arange(-outer, outer + 1)
+    points = np.stack(np.meshgrid(*([axis] * dim), indexing="ij"), -1).reshape(-1, dim)
+    strides = (2 * outer + 1) ** np.arange(dim - 1, -1, -1)  # flat index of p: (p + outer) . strides
+    shift = offsets @ strides
+    box = np.max(np.abs(points), axis=1)
+    mid, carried = np.flatnonzero(box <= inner + reach), np.flatnonzero(box <= inner)
+    slot = np.full(len(points), -1)
+    slot[mid] = np.arange(len(mid))
+    rho, carries = np.asarray(densities, dtype=float), np.isin(np.arange(2), carriers)
+    best = 0.0
+    for normal in lattice_orientations(dim):
+        phase = (points @ normal + 0.5 < 0.0).astype(int)  # the plane 0.5 dx off the lattice point at 0
+        ph_i, ph_j = phase[mid], phase[mid[:, None] + shift]
+        c_ij = np.where(ph_j != ph_i[:, None], rho[ph_i][:, None] / (rho[ph_i][:, None] + rho[ph_j]), 0.0)
+        grad = (2.0 * vol * vol * c_ij * f) @ (-dx * offsets)  # sum_j (V_i^2 + V_j^2) c~_ij F_ij r_ij
+        mag = np.linalg.norm(grad, axis=1) / vol  # |grad c_i| (CG)
+        weight = vol * (w0 * carries[ph_i] + carries[ph_j] @ w)  # S_i, i itself included if it carries
+        exchanging = (mag > NORMAL_THRESHOLD / h) & (weight > 0.0)
+        ratio = np.where(exchanging, mag * vol / np.where(exchanging, weight, 1.0), 0.0)  # A_i / S_i
+        total = w0 * ratio[slot[carried]] + ratio[slot[carried[:, None] + shift]] @ w
+        best = max(best, float(np.max(np.where(carries[phase[carried]], total, 0.0))))
+    return best
 
 
 @ti.data_oriented
