@@ -1,8 +1,9 @@
 """Soluble surfactant (tisph/soluble.py; docs/equations.md SB, SX, SXT): Langmuir equilibrium is kept, also with
 a fast exchange (the exchange's step limit, SXT, against the linearised exchange built here from the
 positions), well-mixed exchange follows the kinetic ODE, bulk diffusion decays at the analytic rate at two
-resolutions, the total sum m_s + sum m_b is conserved to round-off in 2D, 3D and the half box, C and Gamma
-stay >= 0 where the limiters act, and the live Bi reaches the coefficients and the dt limit."""
+resolutions and does not cross the interface, adsorption stops at saturation, the total sum m_s + sum m_b is
+conserved to round-off in 2D, 3D and the half box, C and Gamma stay >= 0 where the limiters act and the
+limiters give no NaN without outflow, and the live Bi and Pe_b reach the coefficients and the dt limits."""
 import math
 from dataclasses import replace
 
@@ -315,6 +316,133 @@ def test_live_biot_number(ti_cpu):
     assert sim.numerics.dt_exchange == pytest.approx(dt_exchange / 4.0, rel=1e-14)
     with pytest.raises(InputError, match="structural"):
         live.set(adsorption_depth=2.0)
+
+
+def test_live_bulk_peclet_number(ti_cpu):
+    """Pe_b is live (shear_drop): Pe_b 10 -> 2.5 reaches D_b on the device, the bulk diffusion rate dm_b/dt of a
+    noisy C (Bi = 0: diffusion alone) computed by refresh() grows 4x, and its dt limit falls 4x."""
+    from tisph.live import LiveParameters
+
+    scene, values, setup = build("shear_drop", {"gamma0": 1.0, "soluble_in": "bulk", "Bi": 0.0, "Pe_b": 10.0}, 2, 5)
+    model = setup.surfactant.soluble
+    setup.bulk_init = model.c_eq * (1.0 + 0.5 * np.random.default_rng(1).uniform(-1.0, 1.0, len(setup.x)))
+    sim = solver(setup, values)
+    live = LiveParameters(scene, values, 2, 5, sim)
+    sim.refresh()
+    rate, dt_bulk = sim.bulk.rate.to_numpy(), sim.numerics.dt_bulk_diffusion
+    live.set(Pe_b=2.5)
+    sim.refresh()
+    assert sim.bulk.coef[None].D_b == pytest.approx(0.4, rel=1e-14)
+    assert np.max(np.abs(rate)) > 0.1 * model.c_eq
+    np.testing.assert_allclose(sim.bulk.rate.to_numpy(), 4.0 * rate, rtol=1e-12, atol=1e-14 * np.max(np.abs(rate)))
+    assert sim.numerics.dt_bulk_diffusion == pytest.approx(dt_bulk / 4.0, rel=1e-14)
+    assert sim.numerics.dt_surfactant == min(sim.numerics.dt_bulk_diffusion, 0.125 * setup.h**2 * values["Pe_s"])
+
+
+def test_limiters_give_no_nan_without_outflow(ti_cpu):
+    """refresh() runs the step's passes with dt = 0, so no particle has an outflow dt sum max(-f, 0) to scale;
+    an interface particle with m_s = -1e-18 and a carrier with m_b = -1e-18 (round-off) would give the limiters
+    (FL, SX) 0/0 = NaN, and the NaN would reach the masses through the pair fluxes. They keep psi = 1: every
+    mass, rate and limiter stays finite, through refresh() and a step."""
+    scene, values, setup = build("soluble_drop", {"soluble_in": "both", "Bi": 5.0}, 2, 8)
+    sim = solver(setup, values)
+    sf, bulk, it = sim.surfactant, sim.bulk, sim.interface
+    member, partner = it.members.to_numpy()[0], bulk.partners.to_numpy()[0]
+    for field, index in ((sf.mass, member), (bulk.mass, partner)):
+        mass = field.to_numpy()
+        mass[index] = -1e-18
+        field.from_numpy(mass)
+    fields = {"m_s": sf.mass, "dm_s/dt": sf.rate, "psi_s": sf.limiter, "m_b": bulk.mass, "dm_b/dt": bulk.rate,
+              "psi_b": bulk.limiter}
+    sim.refresh()
+    bad = {name: int(np.sum(~np.isfinite(f.to_numpy()))) for name, f in fields.items()}
+    assert not any(bad.values()), f"non-finite values after refresh(): {bad}"
+    sim.step()
+    bad = {name: int(np.sum(~np.isfinite(f.to_numpy()))) for name, f in fields.items()}
+    assert not any(bad.values()), f"non-finite values after a step: {bad}"
+
+
+def test_adsorption_stops_at_saturation(ti_cpu):
+    """Gamma >= Gamma_inf takes up nothing (SX): with half the interface set to 1.2 Gamma_inf and the rest at
+    Gamma0, one exchange evaluation (the staged passes, a sub-step too short for any limiter) gives the
+    saturated particles the same gain, desorption only (-k_d m_s), whatever the bulk holds, C = C_eq or 3 C_eq,
+    while the particles below saturation take up more from the richer bulk."""
+    scene, values, setup = build("soluble_drop", {"soluble_in": "both", "Bi": 5.0}, 2, 8)
+    sim = solver(setup, values)
+    sf, bulk, it, model = sim.surfactant, sim.bulk, sim.interface, setup.surfactant.soluble
+    members = it.members.to_numpy()[:it.n_members[None]]
+    area, x = it.area.to_numpy(), sim.x.to_numpy()
+    saturated = members[x[members, 0] > 0.0]
+    mass = sf.mass.to_numpy()
+    mass[saturated] = 1.2 * model.gamma_inf * area[saturated]
+    sf.mass.from_numpy(mass)
+    carrier_mass = bulk.mass.to_numpy()
+    gains = []
+    for factor in (1.0, 3.0):
+        bulk.mass.from_numpy(factor * carrier_mass)
+        sf.rates()
+        transport = sf.rate.to_numpy()
+        bulk.bulk_concentration()
+        bulk.coefficients()
+        assert sf._limiters(1e-12) == 0
+        bulk.exchange(1e-12)
+        gains.append(sf.rate.to_numpy() - transport)
+    below = np.setdiff1d(members, saturated)
+    below = below[area[below] > 0.1 * np.max(area)]
+    print(f"saturated: gain / (k_d m_s) {np.min(-gains[0][saturated] / (model.k_d * mass[saturated])):.15f}-"
+          f"{np.max(-gains[0][saturated] / (model.k_d * mass[saturated])):.15f}")
+    np.testing.assert_allclose(gains[0][saturated], -model.k_d * mass[saturated], rtol=1e-12)
+    np.testing.assert_array_equal(gains[1][saturated], gains[0][saturated])
+    assert np.all(gains[1][below] > gains[0][below] + 1.0 * model.k_a * model.c_eq * area[below])
+
+
+def test_bulk_diffusion_does_not_cross_the_interface(ti_cpu):
+    """soluble_in = both, Bi = 0 (no exchange), C = 2 C_eq in the drop and C_eq outside, each with +-50 % noise,
+    Pe_b = 0.1 (the noise is gone in ~1e-3): diffusion (SB) smooths C within each phase, but each phase keeps
+    its sum m_b to round-off, so nothing diffuses through the interface."""
+    scene, values, setup = build("soluble_drop", {"soluble_in": "both", "Bi": 0.0, "Pe_b": 0.1}, 2, 8)
+    model = setup.surfactant.soluble
+    noise = 1.0 + 0.5 * np.random.default_rng(2).uniform(-1.0, 1.0, len(setup.x))
+    setup.bulk_init = model.c_eq * np.where(setup.phase == 1, 2.0, 1.0) * noise
+    sim = solver(setup, values)
+
+    def per_phase():
+        snap = sim.snapshot()
+        carrier = snap["bulk_carrier"]
+        conc = snap["bulk_mass"] / snap["vol"]
+        return [(math.fsum(snap["bulk_mass"][carrier & (snap["phase"] == p)]),
+                 np.std(conc[carrier & (snap["phase"] == p)])) for p in (0, 1)]
+
+    before = per_phase()
+    for _ in range(8):
+        sim.step()
+    after = per_phase()
+    for p, ((m0, s0), (m1, s1)) in enumerate(zip(before, after)):
+        print(f"phase {p}: sum m_b {m0:.15g} -> {m1:.15g} ({m1 / m0 - 1.0:.1e}), spread of C {s0:.3g} -> {s1:.3g}")
+        assert abs(m1 / m0 - 1.0) < 1e-13
+        assert s1 < 0.2 * s0
+
+
+def test_soluble_in_bulk_runs(tmp_path):
+    """`--set soluble_in=bulk` from the command line: exit 0; the carrier is the suspending liquid (its volume
+    the box's 16 R^2 less the drop's pi R^2, within 1 %); starting at C = 0.5 C_eq the interface gives off
+    surfactant to it, and the total is kept; config.json saves the exchange limit and the sub-step count."""
+    import csv
+    import json
+
+    from launch import run_in_process
+
+    out = tmp_path / "bulk"
+    assert run_in_process("soluble_drop", "--res", "6", "--set", "soluble_in=bulk", "--set", "bulk_start=0.5",
+                          "--t-end", "0.05", "--out", out, "--no-render", "--quiet") == 0
+    rows = list(csv.DictReader((out / "diagnostics.csv").open()))
+    first, last = ({k: float(v) for k, v in row.items()} for row in (rows[0], rows[-1]))
+    assert first["bulk_volume"] == pytest.approx(16.0 - math.pi, rel=0.01)
+    assert last["bulk_c_mean"] > first["bulk_c_mean"] and last["surfactant_mass"] < first["surfactant_mass"]
+    assert abs(last["surfactant_total"] / first["surfactant_total"] - 1.0) < 1e-13
+    derived = json.loads((out / "config.json").read_text())["derived"]
+    assert derived["dt_surfactant"] <= derived["dt_exchange"] and derived["surfactant_substeps_max"] >= 1
+    assert json.loads((out / "summary.json").read_text())["status"] == "ok"
 
 
 BULK_KERNELS = ("seed", "bulk_concentration", "coefficients", "exchange", "bulk_update", "_measure")

@@ -318,13 +318,15 @@ class BulkTerms:
     # ---- the limited exchange and the update ---------------------------------------------------
     @ti.func
     def limiters_pass(self, dt):
-        """psi_j = min(1, (m_b,j + dt diffusion) / (dt outflow)); diffusion alone keeps m_b >= 0 (its dt limit)."""
+        """psi_j = min(1, (m_b,j + dt diffusion) / (dt outflow)); diffusion alone keeps m_b >= 0 (its dt limit).
+        No outflow (or dt = 0, as in Solver.refresh) leaves psi_j = 1: m_b,j + dt diffusion may be negative by
+        round-off there, and the quotient would be 0/0."""
         limited = 0
         for m in range(self.n_partners[None]):
             j = self.partners[m]
-            share, avail = 1.0, self.mass[j] + dt * self.rate[j]
-            if dt * self.ads_out[j] > avail:
-                share = ti.max(avail, 0.0) / (dt * self.ads_out[j])
+            share, avail, out = 1.0, self.mass[j] + dt * self.rate[j], dt * self.ads_out[j]
+            if out > avail and out > 0.0:
+                share = ti.max(avail, 0.0) / out
                 limited += 1
             self.limiter[j] = share
         return limited
