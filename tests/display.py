@@ -1,46 +1,42 @@
 """A virtual display (Xvfb) for the window tests: `display()` yields the DISPLAY of a private Xvfb server,
-started for the test and stopped after it. Without Xvfb the test is skipped, except on CI (launch.require)."""
+started for the test and stopped after it. Without Xvfb the test is skipped, except on CI (launch.require).
+
+Xvfb picks a free display number itself and reports it on a pipe once it accepts connections (-displayfd),
+so tests running at the same time (pytest-xdist workers) never share or race for a number."""
 import contextlib
 import os
+import select
 import shutil
-import socket
 import subprocess
-import time
 
 from launch import require
 
 
-def free_display_number() -> int:
-    for n in range(90, 190):
-        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            return n
-    raise RuntimeError("no free X display number in :90-:189")
-
-
-def wait_until_accepting(path: str, server, timeout: float = 10.0):
-    """Until the server accepts a connection on its socket (the file appears before it listens)."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and server.poll() is None:
-        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as probe:
-            try:
-                probe.connect(path)
-                return
-            except OSError:
-                time.sleep(0.05)
-    raise RuntimeError(f"Xvfb did not accept connections on {path} (exit code {server.poll()})")
+def read_display_number(fd: int, server, timeout: float = 10.0) -> int:
+    """The number Xvfb writes to fd (a line) when it is ready."""
+    text = b""
+    while not text.endswith(b"\n"):
+        ready, _, _ = select.select([fd], [], [], timeout)
+        chunk = os.read(fd, 64) if ready else b""
+        if not chunk:
+            raise RuntimeError(f"Xvfb reported no display number (exit code {server.poll()})")
+        text += chunk
+    return int(text)
 
 
 @contextlib.contextmanager
 def display(size="1280x1024x24"):
     require(shutil.which("Xvfb") is not None, "Xvfb is not installed (apt-get install xvfb)")
-    n = free_display_number()
+    read_end, write_end = os.pipe()
     # -noreset: Xvfb otherwise resets when its last client leaves, and refuses connections meanwhile (a
     # window reopened at once, as the 3D window does on a restart, then fails to open the display)
-    server = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", size, "-nolisten", "tcp", "-noreset"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    server = subprocess.Popen(["Xvfb", "-displayfd", str(write_end), "-screen", "0", size, "-nolisten", "tcp",
+                               "-noreset"], pass_fds=(write_end,), stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    os.close(write_end)
     try:
-        wait_until_accepting(f"/tmp/.X11-unix/X{n}", server)
-        yield f":{n}"
+        yield f":{read_display_number(read_end, server)}"
     finally:
+        os.close(read_end)
         server.terminate()
         server.wait(timeout=10)
