@@ -445,6 +445,36 @@ def test_soluble_in_bulk_runs(tmp_path):
     assert json.loads((out / "summary.json").read_text())["status"] == "ok"
 
 
+def test_bulk_diffusion_on_a_mirror_plane_stays_finite(ti_cpu):
+    """A 3D lattice whose first and last y layers lie on the two symmetry planes (as in tests/test_rest.py), a
+    liquid slab carrying the bulk around a drop-phase slab, Bi = 0, D_b = 10 (bulk diffusion's limit makes a
+    fluid step ~17 sub-steps): each particle on a plane meets its own image at r = 0, where the sub-steps'
+    diffusion pass (SB) divided 0 by 0 for (dW/dr)/r; with Kernel.f, as the force pass has it, every bulk mass
+    and rate stays finite, and sum m_b holds to round-off."""
+    from tisph.model import Phase, Setup, lattice
+    from tisph.soluble import SolubleModel
+    from tisph.surfactant import SurfactantModel
+
+    dx = 0.1
+    x = lattice(np.zeros(3), np.ones(3), dx)
+    x[:, 1] -= 0.5 * dx  # y layers at 0, dx, ..., 1 - dx: the first and last on the planes
+    phase = ((x[:, 2] > 0.3) & (x[:, 2] < 0.7)).astype(int)
+    bulk = SolubleModel(carriers=(0,), bulk_diffusivity=10.0, k_a=0.0, k_d=0.0, gamma_inf=3.0, c_eq=1.0)
+    setup = Setup(dim=3, dx=dx, h_factor=1.0, box_lo=np.zeros(3), box_hi=np.array([1.0, 1.0 - dx, 1.0]),
+                  axes=("periodic", "mirror", "periodic"), x=x, phase=phase, kind=np.full(len(x), FLUID),
+                  phases=(Phase(1.0, 0.1), Phase(1.0, 0.1)), alpha=1.0,
+                  surfactant=SurfactantModel(gamma0=1.0, diffusivity=0.1, normal_diffusivity=0.1, soluble=bulk))
+    setup.bulk_init = 1.0 + 0.5 * np.sin(2 * np.pi * x[:, 0]) * np.cos(np.pi * x[:, 1] / (1.0 - dx))
+    sim = Solver(setup, derive(setup), density_error_bound=1.0)  # the image doubles W(0) in the density sum
+    assert sim.numerics.surfactant_substeps(sim.next_dt()) > 1
+    total0 = math.fsum(sim.bulk.mass.to_numpy())
+    for _ in range(3):
+        sim.step()
+    mass, rate = sim.bulk.mass.to_numpy(), sim.bulk.rate.to_numpy()
+    assert np.isfinite(mass).all() and np.isfinite(rate).all(), f"{np.sum(~np.isfinite(mass))} non-finite m_b"
+    assert abs(math.fsum(mass) / total0 - 1.0) < 1e-13
+
+
 BULK_KERNELS = ("seed", "bulk_concentration", "coefficients", "exchange", "bulk_update", "_measure")
 
 

@@ -252,15 +252,15 @@ class BulkTerms:
     @ti.func
     def diffusion_pass(self):
         """The diffusion rate alone, for the surfactant sub-steps after the first (the same terms, in the
-        same order, as the force pass)."""
+        same order, as the force pass, with its F = Kernel.f: finite where a particle on a mirror plane meets
+        its own image at r = 0, and (dW/dr)/r to the bit elsewhere)."""
         s, nb = self.s, self.s.grid
         for i in range(s.n):
             if self.code[i] != 0:
                 terms = 0.0
                 for k in range(nb.count[i]):
                     j, img, r = nb.pair(i, k)
-                    dist = r.norm()
-                    terms += self.diffusion_term(i, j, s.kernel.dw_dr(dist) / dist)
+                    terms += self.diffusion_term(i, j, s.kernel.f(r.norm()))  # F(0) at i's own mirror image
                 self.rate[i] = self.diffusion_rate(i, terms)
 
     @ti.func
