@@ -163,3 +163,21 @@ def test_negative_surfactant_is_caught(ti_cpu):
     set_row(sim.surfactant.mass, i, -20.0 * mass[i])
     with pytest.raises(NumericalFailure, match=rf"^surfactant check: negative .* at step {GAMMA_CHECK_EVERY}"):
         sim.step()
+
+
+@pytest.mark.parametrize("damage, message", [(-1e-6, "negative concentration Gamma_min = -"),
+                                             (np.nan, "non-finite concentration Gamma")])
+def test_surfactant_beyond_round_off_or_nan_is_caught(ti_cpu, damage, message):
+    """The check itself, on the state after GAMMA_CHECK_EVERY healthy steps with one interface particle's m_s
+    set to -1e-6 of the largest (negative beyond round-off: 1000 eps of f64 is 2e-13; a 5 % tolerance let it
+    pass before) or to NaN (which every comparison let pass before)."""
+    _, values, setup = scene_setup("surfactant_diffusion", 2, 10, amplitude="0")
+    sim = scene_solver(setup, values)
+    for _ in range(GAMMA_CHECK_EVERY):
+        sim.step()
+    sim.check()  # healthy: passes
+    mass = sim.surfactant.mass.to_numpy()
+    i = int(np.argmax(mass))
+    set_row(sim.surfactant.mass, i, damage * mass[i])
+    with pytest.raises(NumericalFailure, match=rf"^surfactant check: {message}"):
+        sim.check()

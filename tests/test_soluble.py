@@ -10,41 +10,25 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from builders import disturb_shear_drop
+from builders import disturb_shear_drop, record, scene_setup
+from builders import scene_solver as solver
 from tisph.model import FLUID
 from tisph.numerics import derive
 from tisph.params import InputError
-from tisph.scenes import SCENES
-from tisph.solver import Solver
+from tisph.solver import Solver, init_taichi
 
 
 def build(name, overrides, dim, res):
-    scene = SCENES[name]
-    values = scene.resolve(overrides)
-    setup = scene.build(values, dim, res)
-    return scene, values, setup
-
-
-def solver(setup, values, density_error_bound=None):
-    return Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]),
-                  density_error_bound or values["density_error_bound"])
+    """(scene, values, setup) of a scene with these overrides."""
+    return scene_setup(name, dim, res, **overrides)
 
 
 def run_scene(overrides, dim, res, t_end, every=10):
     """The soluble_drop scene stepped to t_end: (scene, values, sim, history, metrics)."""
     scene, values, setup = build("soluble_drop", overrides, dim, res)
     sim = solver(setup, values)
-    history = []
-
-    def row():
-        history.append({"t": sim.t, **sim.measure(), **scene.columns(sim, values, sim.snapshot())})
-
-    row()
-    while sim.t < t_end - 1e-12:
-        sim.step()
-        if sim.steps % every == 0:
-            row()
-    return scene, values, sim, history, scene.metrics(sim, values, history)
+    history, metrics = record(scene, values, sim, t_end, every)
+    return scene, values, sim, history, metrics
 
 
 def quintic(q, dim):
@@ -99,7 +83,7 @@ def test_equilibrium_stays(ti_cpu):
     assert out["gamma_mean"] == pytest.approx(1.0, abs=0.01)
 
 
-@pytest.mark.parametrize("dim, res, t_end", [(2, 8, 1.0), (3, 5, 0.5)])
+@pytest.mark.parametrize("dim, res, t_end", [(2, 8, 1.0), pytest.param(3, 5, 0.5, marks=pytest.mark.slow)])
 def test_well_mixed_kinetics_follow_the_ode(ti_cpu, dim, res, t_end):
     """The drop carries the bulk (Pe_b = 0.1: diffusion across it ~150x faster than the exchange), starting
     clean (C = 0) with Gamma0 = 1 on the interface: the interface desorbs. Mean Gamma follows the well-mixed
@@ -116,6 +100,7 @@ def test_well_mixed_kinetics_follow_the_ode(ti_cpu, dim, res, t_end):
     assert abs(out["surfactant_total_rel_drift"]) < 1e-13
 
 
+@pytest.mark.slow
 def test_bulk_diffusion_decays_at_the_analytic_rate(ti_cpu):
     """Bi = 0 (no exchange), C = C_eq (1 + 0.5 J_0(k r)) in the drop with J_0'(k R) = 0 (no flux through the
     interface), Pe_b = 1: decay rate D_b k^2 = 14.68. Measured: 14.37 at res 10 (-2.1 %), 14.55 at res 20
@@ -482,14 +467,12 @@ def test_insoluble_run_compiles_no_bulk_kernel():
     """The insoluble default (soluble_in = none): no BulkTerms, none of its kernels compiled in the staged step
     and no bulk output; with a soluble surfactant the staged step launches them (the fused step compiles
     the passes into Solver._cycle under ti.static(has_bulk))."""
-    import taichi as ti
-
     from tisph.soluble import BulkTerms
 
     for soluble_in, expected in (("none", set()), ("bulk", set(BULK_KERNELS))):
-        ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, log_level=ti.WARN)  # empties the record
+        init_taichi("cpu", "f64")  # a fresh runtime empties the record
         _, values, st = build("shear_drop", {"gamma0": 1.0, "Lx": 3.0, "Lz": 3.0, "soluble_in": soluble_in}, 2, 5)
-        sim = Solver(st, derive(st), values["density_error_bound"], fused=False)
+        sim = solver(st, values, fused=False)
         for _ in range(3):
             sim.step()
         out = sim.measure()
@@ -527,3 +510,14 @@ def test_negative_bulk_concentration_stops_the_run(ti_cpu):
     with pytest.raises(NumericalFailure, match="negative bulk concentration"):
         for _ in range(GAMMA_CHECK_EVERY):
             sim.step()
+
+
+def test_start_up_line_prints_the_sub_steps():
+    """The start-up line names the most surfactant sub-steps a fluid step takes (16 at Bi = 500, R/dx = 10:
+    the exchange limit), the number config.json saves."""
+    from tisph.run import RunRequest, describe, prepare
+
+    prep = prepare(RunRequest(scene="soluble_drop", res=10, overrides={"Bi": "500", "soluble_in": "bulk"},
+                              out="unused"))
+    most = prep.numerics.surfactant_substeps_max
+    assert most > 1 and f"(up to {most} a step)" in describe(prep)

@@ -329,7 +329,8 @@ def test_uniform_gamma_static_drop(ti_cpu):
     _, _, st = drop_2d(dict(Pe_s=10.0, amplitude=0.0))
     st.surfactant = paper_isotherm(st)
     sim, speed_s = _rest_run(st, 200)
-    assert launched(SurfactantTerms, SURFACTANT_KERNELS) == {"seed", "_measure"}  # the rest: inside Solver._cycle
+    # the step's passes run inside Solver._cycle; measure() brings Gamma up to date (concentration) and sums
+    assert launched(SurfactantTerms, SURFACTANT_KERNELS) == {"seed", "concentration", "_measure"}
     snap = sim.snapshot()
     rim = (snap["kind"] == FLUID) & (snap["has_normal"] == 1)
     g, w = snap["gamma"][rim], snap["area"][rim]

@@ -198,7 +198,8 @@ def describe(prep: Prepared) -> str:
     return (f"{prep.scene.name} {prep.request.dim}D: {st.n_fluid} fluid + {st.n_wall} wall particles, "
             f"dx = {n.dx:.4g}, h = {n.h:.4g}, c = {n.c_max:.4g}, p0 = {n.p0:.4g}, b = {n.b:.4g}, "
             f"dt limits: CFL {n.dt_cfl0:.3g}, viscous {n.dt_viscous:.3g}, surface tension {n.dt_surface_tension:.3g}"
-            + (f", surfactant sub-step {n.dt_surfactant:.3g}" if n.dt_surfactant < float("inf") else "")
+            + (f", surfactant sub-step {n.dt_surfactant:.3g} (up to {n.surfactant_substeps_max} a step)"
+               if n.dt_surfactant < float("inf") else "")
             + ("; soluble: " + ", ".join(f"{k} {v:.4g}" for k, v in soluble.items())
                + f", bulk diffusion dt {n.dt_bulk_diffusion:.3g}, exchange dt {n.dt_exchange:.3g}"
                if soluble else ""))

@@ -28,8 +28,8 @@ SPIRV_ARCHS = ("vulkan", "metal")  # Taichi's SPIR-V backends: f32 only (tests/t
 PRECISIONS = ("f32", "f64")
 SPEED_LIMIT_MACH = 1.0  # stop when |v|max exceeds this many sound speeds (of the densest phase)
 GAMMA_CHECK_EVERY = 10  # steps between surfactant positivity checks (an O(N) reduction)
-GAMMA_TOLERANCE = 0.05  # Gamma_min below -5 % of Gamma_max is a failure; particles entering the band start
-# at m_s = 0 and the explicit pair divergence (P11) undershoots them by up to ~0.5 % of Gamma0 for a few steps
+ROUND_OFF_ULPS = 1000  # Gamma or C below -1000 eps(precision) of its maximum is negative beyond round-off: the
+# flux limiters (FL) keep every m_s and m_b >= 0 up to the rounding of their updates
 
 
 def init_taichi(arch: str = "cpu", precision: str = "f64", **kwargs) -> str:
@@ -316,8 +316,8 @@ class Solver:
     def check(self):
         """Stop with NumericalFailure, naming the check, the step and the time. Every step: NaN/Inf velocity,
         particles through a wall, |v|max above the sound speed, density error past the bound (all from 0-D
-        fields the kernels already filled); every GAMMA_CHECK_EVERY steps with surfactant: Gamma < 0, and the
-        bulk C < 0 with a soluble one."""
+        fields the kernels already filled); every GAMMA_CHECK_EVERY steps with surfactant: Gamma negative
+        beyond round-off or its total not finite, and the same for the bulk C with a soluble one."""
         v_max_sq, bad, escaped, density_error = self.flags
         where = f"at step {self.steps}, t = {self.t:.6g}"
         if bad:
@@ -334,14 +334,21 @@ class Solver:
                                    f"{self.density_error_bound:g} {where}")
         if self.has_surfactant and self.steps % GAMMA_CHECK_EVERY == 0:
             totals = self.surfactant.measure()
-            if totals["gamma_min"] < -GAMMA_TOLERANCE * max(totals["gamma_max"], 0.0):
-                raise NumericalFailure(f"surfactant check: negative concentration Gamma_min = "
-                                       f"{totals['gamma_min']:.3g} {where}")
+            self.check_concentration("concentration Gamma", totals["surfactant_mass"], totals["gamma_min"],
+                                     totals["gamma_max"], where)
             if self.has_bulk:
                 bulk = self.bulk.measure()
-                if bulk["bulk_c_min"] < -GAMMA_TOLERANCE * max(bulk["bulk_c_max"], 0.0):
-                    raise NumericalFailure(f"surfactant check: negative bulk concentration C_min = "
-                                           f"{bulk['bulk_c_min']:.3g} {where}")
+                self.check_concentration("bulk concentration C", bulk["bulk_mass"], bulk["bulk_c_min"],
+                                         bulk["bulk_c_max"], where)
+
+    def check_concentration(self, name: str, total: float, low: float, high: float, where: str):
+        """NumericalFailure when the total mass is not finite (a NaN anywhere) or the smallest concentration is
+        negative beyond round-off (ROUND_OFF_ULPS)."""
+        eps = float(np.finfo(np.float32 if self.real == ti.f32 else np.float64).eps)
+        if not np.isfinite(total):
+            raise NumericalFailure(f"surfactant check: non-finite {name} (its total is {total}) {where}")
+        if not low >= -ROUND_OFF_ULPS * eps * max(high, 0.0):
+            raise NumericalFailure(f"surfactant check: negative {name}_min = {low:.3g} {where}")
 
     def speed_limit(self) -> float:
         """|v|max allowed: the design sound speed sqrt(c^2) of the Morris scale analysis, >= U / sqrt(delta)
@@ -397,7 +404,12 @@ class Solver:
         self.flags = self._read_flags()
 
     def snapshot(self) -> dict:
-        """numpy copies of the particle data, ordered by particle id (stable across steps)."""
+        """numpy copies of the particle data, ordered by particle id (stable across steps); Gamma, alpha and
+        the bulk C of the current masses (brought up to date first: the dynamics recompute them before use)."""
+        if self.surfactant is not None:
+            self.surfactant.concentration()
+        if self.bulk is not None:
+            self.bulk.bulk_concentration()
         order = np.argsort(self.pid.to_numpy())
         fields = {"x": self.x, "v": self.v, "phase": self.phase, "kind": self.kind, "rho": self.rho,
                   "p": self.p, "vol": self.vol, "acc": self.acc}

@@ -348,7 +348,10 @@ class SurfactantTerms:
         return result
 
     def measure(self) -> dict:
-        """Totals, extremes, and the mean concentration sum m_s / sum A (surface dilution lowers it)."""
+        """Totals, extremes, and the mean concentration sum m_s / sum A (surface dilution lowers it), all of the
+        current m_s: Gamma and alpha are brought up to date first (a step's last update comes after the rates
+        that computed them, so they lag one sub-step; the dynamics recompute them before every use)."""
+        self.concentration()
         values = self._measure()
         names = ("surfactant_mass", "surfactant_stranded", "gamma_max", "gamma_min", "alpha_min", "interface_area")
         out = {name: float(v) for name, v in zip(names, values)}
