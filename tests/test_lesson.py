@@ -64,8 +64,8 @@ def test_kernel_and_summation_density(results):
 @pytest.mark.slow
 def test_laplace_jump(results):
     """The static drop at R/dx = 10: the jump within 1.5 % of alpha/R (it reads -0.6 %) and the spurious speed
-    under 0.5 % of the capillary velocity alpha/eta = 10, the bounds of tests/test_interface.py's
-    test_laplace_jump_coarse on the same drop."""
+    over the second half (after the start-up kick, as the scene's metric) under 0.5 % of the capillary velocity
+    alpha/eta = 10: the bounds of tests/test_interface.py's test_laplace_jump_coarse on the same drop."""
     lap = results["laplace"]
     assert lap["exact"] == 1.0 and abs(lap["rel_error"]) < 0.015
     assert lap["max_spurious_speed"] < 0.005 * 10
