@@ -176,6 +176,7 @@ def parse_every_file(folder: Path):
             raise AssertionError(f"unexpected file {path}")
 
 
+@pytest.mark.slow
 def test_sigkill_leaves_no_corrupt_file_and_loses_at_most_one_interval(tmp_path):
     out, every = tmp_path / "run", 25
     proc = tisph_run(*COUETTE[:-2], "--quiet", "--t-end", "1.0", "--output-interval", "0.00125",

@@ -128,7 +128,7 @@ def jittered_shear_drop(dim, res, overrides, seed):
 @pytest.mark.parametrize("dim, res, steps, overrides", [
     (2, 6, 150, {}),
     (2, 6, 60, {"isotherm": "langmuir"}),  # the exchange with the other isotherm (its Marangoni stress)
-    (3, 4, 40, {"Ly": 3.0, "half_y": True}),
+    pytest.param(3, 4, 40, {"Ly": 3.0, "half_y": True}, marks=pytest.mark.slow),
 ], ids=["2d-walls", "2d-langmuir", "3d-half-box"])
 def test_total_surfactant_conserved_to_round_off(ti_cpu, dim, res, steps, overrides):
     """sum m_s + sum m_b (math.fsum of the fields) changes by <= 1e-13 relative while surfactant moves
@@ -158,7 +158,7 @@ def current_state(sim):
 
 FAST_EXCHANGE = [  # (dim, res, box, overrides): the regime where the exchange's carrier side sets the step
     (2, 8, 4.0, {"Bi": 500.0}),
-    (2, 8, 4.0, {"Bi": 1000.0}),
+    pytest.param(2, 8, 4.0, {"Bi": 1000.0}, marks=pytest.mark.slow),  # the fast tier keeps Bi = 500 and 20
     (2, 8, 4.0, {"Bi": 20.0, "adsorption_depth": 100.0}),
     pytest.param(3, 5, 3.4, {"Bi": 500.0}, marks=pytest.mark.slow),
     pytest.param(3, 5, 3.4, {"Bi": 1000.0}, marks=pytest.mark.slow),
@@ -206,6 +206,7 @@ def exchange_weights(sim, carrier):
     return snap, i[keep], j[keep], w[keep]
 
 
+@pytest.mark.slow
 def test_exchange_dt_bounds_the_linearised_exchange(ti_cpu):
     """The exchange (SX) linearised about the equilibrium, in the masses m_s,i and m_b,j of the initial drop,
     built here from the positions: d(dm_s,i/dt)/dm_s,i = -(k_a C_eq + k_d), d(dm_s,i/dt)/dm_b,j = W_ij A_i k_a
@@ -430,6 +431,7 @@ def test_soluble_in_bulk_runs(tmp_path):
     assert json.loads((out / "summary.json").read_text())["status"] == "ok"
 
 
+@pytest.mark.slow
 def test_bulk_diffusion_on_a_mirror_plane_stays_finite(ti_cpu):
     """A 3D lattice whose first and last y layers lie on the two symmetry planes (as in tests/test_rest.py), a
     liquid slab carrying the bulk around a drop-phase slab, Bi = 0, D_b = 10 (bulk diffusion's limit makes a
@@ -463,6 +465,7 @@ def test_bulk_diffusion_on_a_mirror_plane_stays_finite(ti_cpu):
 BULK_KERNELS = ("seed", "bulk_concentration", "coefficients", "exchange", "bulk_update", "_measure")
 
 
+@pytest.mark.slow
 def test_insoluble_run_compiles_no_bulk_kernel():
     """The insoluble default (soluble_in = none): no BulkTerms, none of its kernels compiled in the staged step
     and no bulk output; with a soluble surfactant the staged step launches them (the fused step compiles
@@ -480,6 +483,7 @@ def test_insoluble_run_compiles_no_bulk_kernel():
         assert {name for name in BULK_KERNELS if getattr(BulkTerms, name)._primal.compiled_kernels} == expected
 
 
+@pytest.mark.slow
 def test_soluble_run_resumes_bitwise(tmp_path):
     """A soluble run stopped between checkpoints and resumed equals the uninterrupted run byte for byte (the
     bulk mass travels in the checkpoint with the other state fields)."""

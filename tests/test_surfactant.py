@@ -207,6 +207,7 @@ def _band_slope(sim):
     return np.average((g - np.average(g, weights=w)) * dr, weights=w) / np.average(dr * dr, weights=w)
 
 
+@pytest.mark.slow
 def test_normal_diffusion_smooths_across_the_band(ti_cpu):
     """The D_n term (P11's normal part) acts across the interface band only. Seeded Gamma = 1 + 0.3 (r - R)/dx,
     uniform along the interface, 100 steps (t = 0.25, Pe_s = 1): with D_n = D_s the across-band slope decays

@@ -101,6 +101,7 @@ def test_beta_slider_carries_alpha_hat_and_keeps_the_tension(tmp_path, monkeypat
     assert {"Bi", "Pe_b"} <= set(soluble)
 
 
+@pytest.mark.slow
 def test_session_restart_and_preset_switch(tmp_path, monkeypatch):
     script = {2: {"Ca": 0.3}, 4: "r", 7: "1", 9: "quit"}
     (code, summary), window = session_run(tmp_path, monkeypatch, script)
@@ -116,6 +117,7 @@ def test_session_restart_and_preset_switch(tmp_path, monkeypatch):
     assert window.drawn[-1]["gamma_top"] is None and window.drawn[-1]["title"] == "fig2-clean"
 
 
+@pytest.mark.slow
 def test_session_after_t_end_waits_for_a_key_and_frame_limit(tmp_path, monkeypatch):
     (code, summary), window = session_run(tmp_path, monkeypatch, {60: "quit"}, t_end=0.02)
     assert code == 0 and summary["status"] == "ok" and summary["t"] >= 0.02 - 1e-12
