@@ -9,7 +9,7 @@ one change: the resolution line `nx = 50` (R/dx = 12.5) is set to --nx. The Lapl
 tisph measures it (tisph/scenes/drops.py, laplace_jump: mean p over r < R - 3h minus r > R + 3h) and also
 as the example's own post-processing does (particles with N < 1, inside r < R minus outside).
 
-    /work/pysph-venv/bin/python benchmarks/pysph_rod.py --scheme adami --nx 40 --tf 1.25 --out DIR
+    .pysph-venv/bin/python benchmarks/pysph_rod.py --scheme adami --nx 40 --tf 1.25 --out DIR
 
 writes DIR/result.json: scheme, nx, R/dx, dt, steps, the output times (capillary units) and both jumps, and
 wall_s (the whole Application.run: setup, PySPH's compile unless its cache has it, the time loop).

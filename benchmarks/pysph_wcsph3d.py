@@ -2,7 +2,7 @@
 
 Run it with the python of a virtual environment that has PySPH (it does not import tisph), e.g.
 
-    /work/pysph-venv/bin/python benchmarks/pysph_wcsph3d.py --positions lattice.npz --steps 20 \
+    .pysph-venv/bin/python benchmarks/pysph_wcsph3d.py --positions lattice.npz --steps 20 \
         --out result.json [--openmp [--threads 2]]
 
 The npz holds: x (N, 3) float64 fluid positions (a cubic lattice filling a fully periodic box), dx, h,

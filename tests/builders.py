@@ -66,8 +66,9 @@ def scene_solver(setup, values, fused=True, density_error_bound=None):
     from tisph.solver import Solver
 
     bound = values["density_error_bound"] if density_error_bound is None else density_error_bound
-    return Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]), bound,
-                  values.get("curvature", "tangential"), fused=fused)
+    options = {"curvature": values["curvature"]} if "curvature" in values else {}  # scenes with an interface
+    return Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]), bound, fused=fused,
+                  **options)
 
 
 def record(scene, values, sim, t_end, every=10):
