@@ -41,6 +41,7 @@ from . import rundir
 from .checkpoint import EXIT_CHECKPOINT
 from .checkpoint import NAME as CHECKPOINT
 from .params import InputError
+from .regime import OUTCOMES, SHEDDING, UNCONFIRMED
 from .sweep_spec import Case, Sweep, load
 from .validate import last_line, provenance, tisph_process
 
@@ -48,11 +49,11 @@ COLUMNS = ("regime", "D", "n_fragments", "n_droplets", "largest_fraction", "surf
 FINISHED = ("ok", "failed")  # summary statuses of a case that is done
 EXIT_CODES = {"ok": 0, "failed": 3}  # of a finished case whose exit code was not recorded
 MARKERS = {"steady": ("o", "tab:blue"), "breakup": ("X", "tab:red"), "tip_streaming": ("^", "tab:purple"),
-           "mixed": ("D", "tab:orange"), "shedding_unresolved": ("v", "tab:pink")}
-UNCONFIRMED = "_unconfirmed"  # regime.py: the regime the last rows' splits would give, drawn hollow
-REGIMES = {**MARKERS, **{f"{k}{UNCONFIRMED}": v for k, v in MARKERS.items() if k in ("breakup", "tip_streaming",
-                                                                                      "mixed")},
-           "failed": ("x", "black"), "unknown": ("s", "tab:gray")}  # every marker class of the map
+           "mixed": ("D", "tab:orange"), SHEDDING: ("v", "tab:pink")}
+# every marker class of the map: each outcome of regime.classify (an unconfirmed one drawn hollow in its
+# regime's marker), a failed run without a regime, and a case not run
+REGIMES = {**{r: MARKERS[r.removesuffix(UNCONFIRMED)] for r in OUTCOMES}, "failed": ("x", "black"),
+           "unknown": ("s", "tab:gray")}
 KEPT = ("case.json", ".lock")  # what clearing a case folder for a fresh start leaves
 
 
