@@ -20,7 +20,7 @@ import pytest
 from builders import EMPTY_RUNNER
 from launch import ROOT, tisph
 from pictures import not_blank
-from tisph import checkpoint, regime, scenes, sweep_spec
+from tisph import checkpoint, regime, scenes
 from tisph import sweep as sweep_module
 from tisph.cli import main
 from tisph.params import InputError
@@ -290,6 +290,7 @@ CHECK_BUILD_CASES = [  # scene, dim, res, values: what scene.build refuses, with
     ("shear_drop", 2, 10, {"Lx": 8.05}),
     ("shear_drop", 2, 4, {"Lx": 2.5, "h_factor": 2.0}),
     ("shear_drop", 3, 4, {"half_y": True, "y_boundary": "periodic"}),
+    ("shear_drop", 2, 4, {"half_y": True}),
     ("shear_drop", 2, 10, {"gamma0": 1.0, "beta": 0.1}),
     ("shear_drop", 2, 10, {"gamma0": 1.0, "isotherm": "langmuir", "gamma_inf": 1.0}),
     ("shear_drop", 2, 10, {"gamma0": 1.0, "soluble_in": "bulk", "gamma_inf": 1.0, "isotherm": "langmuir"}),
@@ -305,8 +306,9 @@ CHECK_BUILD_CASES = [  # scene, dim, res, values: what scene.build refuses, with
 
 
 @pytest.mark.parametrize("name,dim,res,given", CHECK_BUILD_CASES)
-def test_check_build_refuses_what_build_refuses(name, dim, res, given):
-    """sweep_spec.check_build (the client's check, no particles) against the scene's own build."""
+def test_scene_check_refuses_what_build_refuses(name, dim, res, given):
+    """Scene.check (what the sweep's client runs: no particles) refuses each of build's refusals, with the
+    message build gives."""
     scene = scenes.SCENES[name]
     try:
         values = scene.resolve(given)
@@ -315,16 +317,16 @@ def test_check_build_refuses_what_build_refuses(name, dim, res, given):
     with pytest.raises(InputError) as built:
         scene.build(values, dim, res)
     with pytest.raises(InputError) as checked:
-        sweep_spec.check_build(scene, values, dim, res)
+        scene.check(values, dim, res)
     assert str(checked.value) == str(built.value)
 
 
 @pytest.mark.parametrize("name", sorted(scenes.SCENES))
-def test_check_build_passes_what_build_builds(name):
+def test_scene_check_passes_what_build_builds(name):
     scene = scenes.SCENES[name]
     values = scene.resolve({})
     scene.build(values, 2, scene.default_res)
-    sweep_spec.check_build(scene, values, 2, scene.default_res)
+    scene.check(values, 2, scene.default_res)
 
 
 def in_process(calls):

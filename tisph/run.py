@@ -32,7 +32,7 @@ from .params import InputError, parse_res
 from .presets import apply_preset
 from .progress import advance, time_bar
 from .scenes import SCENES
-from .solver import ARCHS, PRECISIONS, SPIRV_ARCHS, NumericalFailure, Solver, init_taichi
+from .solver import NumericalFailure, Solver, check_backend, init_taichi
 
 EXIT_OK, EXIT_INPUT, EXIT_FAILURE, EXIT_CHECKPOINT = 0, 2, 3, checkpoint.EXIT_CHECKPOINT
 LIVE_POLL_STEPS = 10  # a live-file edit takes effect within this many steps
@@ -122,16 +122,7 @@ def prepare(request: RunRequest) -> Prepared:
     req.res = parse_res(req.res, scene.reference_length)  # an int when whole: res 10 runs (and prints) as before
     if not req.t_end > 0:
         raise InputError(f"--t-end {req.t_end}: allowed a positive end time")
-    if req.arch not in ARCHS:
-        raise InputError(f"--arch {req.arch}: allowed one of {', '.join(ARCHS)}")
-    if req.precision is None:
-        req.precision = "f32" if req.arch in SPIRV_ARCHS else "f64"
-    if req.precision not in PRECISIONS:
-        raise InputError(f"--precision {req.precision}: allowed one of {', '.join(PRECISIONS)}")
-    if req.arch in SPIRV_ARCHS and req.precision == "f64":  # tests/test_vulkan.py has the reproducer
-        raise InputError(f"--arch {req.arch} --precision f64: not supported: Taichi 1.7's SPIR-V backend packs f64 "
-                         "fields without 8-byte alignment (they overwrite neighbouring fields) and has no f64 pow or "
-                         f"exp; use --precision f32 on {req.arch}, or f64 on cpu or cuda")
+    req.precision = check_backend(req.arch, req.precision)
     if req.max_steps is not None and req.max_steps < 1:
         raise InputError(f"--max-steps {req.max_steps}: allowed a whole number >= 1")
     if not isinstance(req.frames, int) or req.frames < 0:

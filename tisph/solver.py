@@ -26,6 +26,21 @@ from .surfactant import SurfactantTerms
 ARCHS = ("cpu", "cuda", "vulkan", "metal")
 SPIRV_ARCHS = ("vulkan", "metal")  # Taichi's SPIR-V backends: f32 only (tests/test_vulkan.py shows why)
 PRECISIONS = ("f32", "f64")
+
+
+def check_backend(arch: str, precision: str | None) -> str:
+    """The precision a run on arch takes (f32 on the SPIR-V backends, f64 elsewhere, when none is given);
+    InputError for an unknown arch or precision and for f64 on a SPIR-V backend."""
+    if arch not in ARCHS:
+        raise InputError(f"--arch {arch}: allowed one of {', '.join(ARCHS)}")
+    precision = precision or ("f32" if arch in SPIRV_ARCHS else "f64")
+    if precision not in PRECISIONS:
+        raise InputError(f"--precision {precision}: allowed one of {', '.join(PRECISIONS)}")
+    if arch in SPIRV_ARCHS and precision == "f64":  # tests/test_vulkan.py has the reproducer
+        raise InputError(f"--arch {arch} --precision f64: not supported: Taichi 1.7's SPIR-V backend packs f64 "
+                         "fields without 8-byte alignment (they overwrite neighbouring fields) and has no f64 pow or "
+                         f"exp; use --precision f32 on {arch}, or f64 on cpu or cuda")
+    return precision
 SPEED_LIMIT_MACH = 1.0  # stop when |v|max exceeds this many sound speeds (of the densest phase)
 GAMMA_CHECK_EVERY = 10  # steps between surfactant positivity checks (an O(N) reduction)
 ROUND_OFF_ULPS = 1000  # Gamma or C below -1000 eps(precision) of its maximum is negative beyond round-off: the

@@ -17,7 +17,7 @@
 load() checks everything before any case exists: the keys, the parameter names, every axis value against
 its Param, and then every case's values as `python -m tisph run` would check them (check_run: the preset, the
 run options, the ranges and consistency checks, and the checks of the box and parameter pairs that the scene's
-build makes, check_build), without building a particle and without the memory check: those belong to the
+build makes, Scene.check), without building a particle and without the memory check: those belong to the
 machine that runs the case, whose `run` makes both (a case that does not fit there is its row, exit code 2).
 So a map can be redrawn (--map-only) and a cluster sweep launched from a machine far smaller than the cases.
 Derive expressions see the case's values before any derivation: the scene's default, the preset's value, [set]
@@ -297,56 +297,15 @@ def check_run(scene, preset, dim: int, res, t_end: float, sets: dict, arch: str 
               precision: str | None = None) -> dict:
     """Every parameter of `python -m tisph run` with these arguments (`sets`: the --set texts) as its
     run.prepare() resolves them, after the checks prepare() makes that need no particle (the preset, --arch and
-    --precision, the ranges and consistency of the values, check_build); InputError else. No memory check and
-    no build: the run makes both on the machine that runs it."""
-    from .solver import ARCHS, PRECISIONS, SPIRV_ARCHS
+    --precision: solver.check_backend; the ranges and consistency of the values; the scene's build checks,
+    Scene.check); InputError else. No memory check and no build: the run makes both on the machine that runs
+    it."""
+    from .solver import check_backend
 
     overrides = dict(sets)
     if preset is not None:
         _, overrides, _ = apply_preset(preset, scene.name, overrides, t_end, dim)
-    if arch not in ARCHS:
-        raise InputError(f"--arch {arch}: allowed one of {', '.join(ARCHS)}")
-    precision = precision or ("f32" if arch in SPIRV_ARCHS else "f64")
-    if precision not in PRECISIONS:
-        raise InputError(f"--precision {precision}: allowed one of {', '.join(PRECISIONS)}")
-    if arch in SPIRV_ARCHS and precision == "f64":  # run.prepare's refusal (tests/test_vulkan.py)
-        raise InputError(f"--arch {arch} --precision f64: not supported: Taichi 1.7's SPIR-V backend packs f64 "
-                         "fields without 8-byte alignment (they overwrite neighbouring fields) and has no f64 pow or "
-                         f"exp; use --precision f32 on {arch}, or f64 on cpu or cuda")
+    check_backend(arch, precision)
     values = scene.resolve(overrides)
-    check_build(scene, values, dim, parse_res(res, scene.reference_length))
+    scene.check(values, dim, parse_res(res, scene.reference_length))
     return values
-
-
-def check_build(scene, values: dict, dim: int, res) -> None:
-    """The input checks that scene.build() makes (tisph/scenes), without building: each box length a whole
-    number of dx and a periodic one at least 3 kernel supports, the drop inside the box, and the parameter pairs
-    a build checks (half_y and y_boundary, the surfactant isotherm, a soluble surfactant, bulk_mode);
-    InputError with build's message. tests/test_sweep.py checks that it refuses what build refuses."""
-    from .scenes.base import box_bounds, check_resolution, shear_box_axes, support_in_dx
-    from .scenes.drops import DropAtRest
-    from .scenes.shear_drop import ShearDrop
-    from .scenes.soluble_drop import SolubleDrop
-    from .scenes.surfactant_params import soluble_model, surfactant_model
-
-    dx = 1.0 / res
-    if isinstance(scene, DropAtRest):  # static, oscillating, surfactant and soluble drops: a periodic cube
-        if isinstance(scene, SolubleDrop) and values["bulk_mode"] > 0 and values["soluble_in"] != "drop":
-            raise InputError("parameter 'bulk_mode' > 0 needs 'soluble_in' = drop (the mode lives in the drop)")
-        box = values["box"]
-        check_resolution({"Lx": box, "Ly": box, "Lz": box, **values}, [-box / 2] * dim, [box / 2] * dim, dx,
-                         periodic_axes=range(dim))
-        if box <= 2.0 + 2 * support_in_dx(values) * dx:
-            raise InputError(f"parameter 'box' = {box:g} must exceed the drop diameter 2 plus two kernel supports")
-        if isinstance(scene, SolubleDrop):
-            soluble_model(values)
-        return
-    lo, hi = box_bounds(values, dim)  # couette and shear_drop: the shear box
-    axes = shear_box_axes(values, dim)
-    if isinstance(scene, ShearDrop) and values["half_y"] and dim == 3:
-        if values["y_boundary"] != "mirror":
-            raise InputError("parameter 'half_y' = true needs 'y_boundary' = mirror")
-        lo[1] = 0.0
-    check_resolution(values, lo, hi, dx, periodic_axes=[a for a, m in enumerate(axes) if m == "periodic"])
-    if isinstance(scene, ShearDrop):
-        surfactant_model(values, 1.0 / values["Re"] / values["Ca"], 1.0 / values["Pe_s"])

@@ -45,6 +45,14 @@ class Scene:
     def resolve(self, overrides: dict) -> dict:
         return self.params.resolve(overrides)
 
+    def check(self, values: dict, dim: int, res: float) -> None:
+        """The input checks of build() that need no particle (box lengths against dx and the kernel support,
+        the parameter pairs a build refuses); InputError. build() makes them first, and `sweep` makes them on
+        its client, which builds nothing. This default: the shear box of box_bounds and shear_box_axes."""
+        lo, hi = box_bounds(values, dim)
+        axes = shear_box_axes(values, dim)
+        check_resolution(values, lo, hi, 1.0 / res, periodic_axes=[a for a, m in enumerate(axes) if m == "periodic"])
+
     def build(self, values: dict, dim: int, res: float) -> Setup:
         raise NotImplementedError
 

@@ -14,7 +14,6 @@ from .base import (
     Y_BOUNDARY,
     Scene,
     box_bounds,
-    check_resolution,
     fill_box,
     shear_box_axes,
     wall_layer_count,
@@ -54,10 +53,10 @@ class Couette(Scene):
     )
 
     def build(self, values, dim, res):
+        self.check(values, dim, res)
         dx = 1.0 / res
         lo, hi = box_bounds(values, dim)
         axes = shear_box_axes(values, dim)
-        check_resolution(values, lo, hi, dx, periodic_axes=[a for a, m in enumerate(axes) if m == "periodic"])
         x, kind = fill_box(lo, hi, dx, wall_layer_count(values), walls=True)
         eta = 1.0 / values["Re"]
         layered = values["viscosity_ratio"] != 1.0

@@ -146,15 +146,21 @@ class DropAtRest(Scene):
     def shape(self, x, values):
         return np.linalg.norm(x, axis=1) < 1.0
 
-    def build(self, values, dim, res):
-        dx = 1.0 / res
-        half = values["box"] / 2
-        lo, hi = -np.full(dim, half), np.full(dim, half)
+    def check(self, values, dim, res):
+        """A periodic cube of side box, whole spacings and at least 3 supports, holding the drop (diameter 2)
+        with two kernel supports to spare."""
+        dx, half = 1.0 / res, values["box"] / 2
         check_resolution({"Lx": values["box"], "Ly": values["box"], "Lz": values["box"], **values},
-                         lo, hi, dx, periodic_axes=range(dim))
+                         -np.full(dim, half), np.full(dim, half), dx, periodic_axes=range(dim))
         if values["box"] <= 2.0 + 2 * support_in_dx(values) * dx:
             raise InputError(f"parameter 'box' = {values['box']:g} must exceed the drop diameter 2 plus two "
                              "kernel supports")
+
+    def build(self, values, dim, res):
+        self.check(values, dim, res)
+        dx = 1.0 / res
+        half = values["box"] / 2
+        lo, hi = -np.full(dim, half), np.full(dim, half)
         x, kind = fill_box(lo, hi, dx, 0, walls=False)
         phase = self.shape(x, values).astype(int)
         eta_b = math.sqrt(1.0 / values["La"])  # alpha = rho = R = 1

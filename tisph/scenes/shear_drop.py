@@ -52,17 +52,26 @@ class ShearDrop(Scene):
         *SOLUBLE_PARAMS,
     )
 
-    def build(self, values, dim, res):
-        dx = 1.0 / res
+    def box(self, values, dim):
+        """(lo, hi, axes) of the shear box; a half box (half_y, 3D) from y = 0."""
         lo, hi = box_bounds(values, dim)
-        axes = shear_box_axes(values, dim)
+        if values["half_y"] and dim == 3:
+            lo[1] = 0.0
+        return lo, hi, shear_box_axes(values, dim)
+
+    def check(self, values, dim, res):
         if values["half_y"] and dim == 2:
             raise InputError("parameter 'half_y' = true: allowed in 3D only (a 2D run is the x-z plane, it has no y)")
-        if values["half_y"] and dim == 3:
-            if values["y_boundary"] != "mirror":
-                raise InputError("parameter 'half_y' = true needs 'y_boundary' = mirror")
-            lo[1] = 0.0
-        check_resolution(values, lo, hi, dx, periodic_axes=[a for a, m in enumerate(axes) if m == "periodic"])
+        if values["half_y"] and values["y_boundary"] != "mirror":
+            raise InputError("parameter 'half_y' = true needs 'y_boundary' = mirror")
+        lo, hi, axes = self.box(values, dim)
+        check_resolution(values, lo, hi, 1.0 / res, periodic_axes=[a for a, m in enumerate(axes) if m == "periodic"])
+        surfactant_model(values, 1.0 / values["Re"] / values["Ca"], 1.0 / values["Pe_s"])  # its own checks
+
+    def build(self, values, dim, res):
+        self.check(values, dim, res)
+        dx = 1.0 / res
+        lo, hi, axes = self.box(values, dim)
         x, kind = fill_box(lo, hi, dx, wall_layer_count(values), walls=True)
         phase = ((kind == FLUID) & (np.linalg.norm(x, axis=1) < 1.0)).astype(int)
         eta_b = 1.0 / values["Re"]
@@ -81,9 +90,7 @@ class ShearDrop(Scene):
                      length_scale=1.0, capillary_pressure=(dim - 1) * alpha_max, surfactant=model)
 
     def estimate_particles(self, values, dim, res):
-        lo, hi = box_bounds(values, dim)
-        if values["half_y"] and dim == 3:
-            lo[1] = 0.0
+        lo, hi, _ = self.box(values, dim)
         return lattice_count(lo, hi, 1.0 / res, wall_layer_count(values))
 
     def interface_options(self, values):

@@ -68,10 +68,14 @@ class SolubleDrop(DropAtRest):
         Param("bulk_mode", 0.0, "-", "amplitude a of the first no-flux radial mode of C in the drop", 0.0, 0.9),
     )
 
-    def build(self, values, dim, res):
+    def check(self, values, dim, res):
         if values["bulk_mode"] > 0 and values["soluble_in"] != "drop":
             raise InputError("parameter 'bulk_mode' > 0 needs 'soluble_in' = drop (the mode lives in the drop)")
-        setup = super().build(values, dim, res)
+        super().check(values, dim, res)
+        soluble_model(values)  # its own checks
+
+    def build(self, values, dim, res):
+        setup = super().build(values, dim, res)  # checks
         d_s = 1.0 / values["Pe_s"]
         setup.surfactant = SurfactantModel(gamma0=values["gamma0"], diffusivity=d_s, normal_diffusivity=d_s,
                                            alpha_hat=setup.alpha, gamma_inf=values["gamma_inf"],
