@@ -525,3 +525,12 @@ def test_start_up_line_prints_the_sub_steps():
                               out="unused"))
     most = prep.numerics.surfactant_substeps_max
     assert most > 1 and f"(up to {most} a step)" in describe(prep)
+
+
+def test_no_exchange_has_no_exchange_limit():
+    """Bi = 0 (k_a = k_d = 0): no exchange, so no exchange limit, and no 0/0 of the equilibrium Gamma on the way
+    (numpy warnings are errors here)."""
+    _, values, setup = build("soluble_drop", {"Bi": 0.0}, 2, 6)
+    with np.errstate(all="raise"):
+        assert setup.surfactant.soluble.exchange_rate(1.0 / setup.dx) == 0.0
+        assert math.isinf(derive(setup).dt_exchange)

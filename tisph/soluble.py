@@ -75,7 +75,10 @@ class SolubleModel:
 
     def carrier_rate(self, carrier_sum: float) -> float:
         """k_a (Gamma_inf - Gamma_eq) L: the rate at which a carrier next to the interface is emptied or filled
-        by the exchange at equilibrium, L = max_j sum_i A_i W_ij / S_i (lattice_carrier_sum; SXT)."""
+        by the exchange at equilibrium, L = max_j sum_i A_i W_ij / S_i (lattice_carrier_sum; SXT). 0 without
+        adsorption (Bi = 0: k_a = k_d = 0, where the equilibrium Gamma would be 0/0)."""
+        if self.k_a == 0.0:
+            return 0.0
         return self.k_a * (self.gamma_inf - float(self.equilibrium_gamma(self.c_eq))) * carrier_sum
 
     def exchange_rate(self, carrier_sum: float) -> float:
