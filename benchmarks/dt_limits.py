@@ -1,22 +1,24 @@
 """Where does each time-step limit really fail? One limit scaled at a time, the solver driven directly.
 
-`dt_factor` (allowed 0.05-1.5) scales all limits of docs/equations.md DT together. Here one limit is
-multiplied by f = 1, 1.5, 2, 3, 4, 6, 8 and the others are kept, in a case where that limit binds by a wide
+`dt_factor` (allowed 0.05-1.5) scales all limits of docs/equations.md DT together, and each limit has its own
+factor under it (`cfl_factor`, ...). Here one limit's own factor is set to f = 1, 1.5, 2, 3, 4, 6, 8 and the
+others are kept at 1, in a case where that limit binds by a wide
 margin, so the step is f times that limit until another one takes over (`binding_share` says how many steps
 the scaled limit set):
   cfl        Couette start-up at Re = 10 (the viscous limit 11x looser), t = 1, error: L2 of u_x(z) against
              the Fourier series;
   viscous    Couette start-up at Re = 0.05 (the CFL limit 16x looser), t = 0.1, the same error;
-  capillary  static drop, La = 1e5, R/dx = 30, t = 0.5, error: the Laplace jump of the mean over t in
-             [0.25, 0.5] (in the start-up transient: a blow-up shows, a small change does not). The sound
-             speed follows the capillary pressure, c^2 >= dp_cap / (rho delta), so the CFL limit is only
-             sqrt(16 h / R) times the capillary one: 1.37x looser at R/dx = 30, and beyond that factor the CFL
-             limit sets the step (binding_share < 1);
+  capillary  static drop, La = 1e5, R/dx = 30, density_variation 5 %, t = 0.5, error: the Laplace jump of
+             the mean over t in [0.25, 0.5] (in the start-up transient: a blow-up shows, a small change does
+             not). The sound speed follows the capillary pressure, c^2 >= dp_cap / (rho delta), so the CFL
+             limit is only sqrt(2 pi delta R / h) times the capillary one: 1.37x looser at delta = 1 % and
+             3.07x at 5 % (R/dx = 30); beyond that factor the CFL limit sets the step (binding_share < 1);
   surfactant surface diffusion of a k = 2 mode, Pe_s = 0.05 (its sub-step limit sets ~30 sub-steps), t = 0.05,
              error: the decay rate against k^2 D_s / R^2; the sub-step limit is scaled.
 A run fails when the solver stops it (NaN, speed above the sound speed, density error past 10 %, Gamma < 0)
 or when its error exceeds 10x the f = 1 error (an instability that the checks did not catch).
-Writes benchmarks/results/dt_limits.json (with the commit) and .png.
+Writes benchmarks/results/dt_limits.json (with the commit) and .png. The largest factor that passes is each
+limit's upper bound, STEP_FACTOR_MAX in tisph/scenes/base.py (tests/test_numerics.py checks the two agree).
 
     python benchmarks/dt_limits.py [--factors 1,1.5,2,3,4,6,8] [--limits cfl,viscous,capillary,surfactant]
 """
@@ -30,37 +32,21 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from plotting import figure, finish  # noqa: E402
-from tisph.numerics import Numerics, derive  # noqa: E402
+from tisph.numerics import Numerics, derive_from  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@dataclasses.dataclass(frozen=True)
-class OneLimitScaled(Numerics):
-    """Numerics with one of the fluid step's limits times `factor` (Numerics.dt takes the minimum of these)."""
-
-    limit: str = "cfl"
-    factor: float = 1.0
-
-    def limits(self, v_max, alpha_max=None):
-        lim = super().limits(v_max, alpha_max)
-        lim[self.limit] *= self.factor
-        return lim
-
-
 def scaled(base: Numerics, limit: str, factor: float) -> Numerics:
-    """The derived numerics with one limit times factor: a fluid limit, or the surfactant sub-step limit
-    (dt_surfactant, which sets Numerics.surfactant_substeps)."""
-    if limit == "surfactant":
-        return dataclasses.replace(base, dt_surfactant=base.dt_surfactant * factor)
-    return OneLimitScaled(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)}, limit=limit,
-                          factor=factor)
+    """The derived numerics with one limit's own safety factor (`<limit>_factor`, DT) set to factor, also beyond
+    the range the scene parameter allows (tisph.scenes.base.STEP_FACTOR_MAX, which this benchmark sets)."""
+    return dataclasses.replace(base, **{f"{limit}_factor": factor})
 
 
 CASES = {  # limit: (scene, dim, res, overrides, t_end)
     "cfl": ("couette", 2, 10, {"Re": 10.0}, 1.0),
     "viscous": ("couette", 2, 10, {"Re": 0.05}, 0.1),
-    "capillary": ("static_drop", 2, 30, {"La": 1e5}, 0.5),
+    "capillary": ("static_drop", 2, 30, {"La": 1e5, "density_variation": 0.05}, 0.5),
     "surfactant": ("surfactant_diffusion", 2, 10, {"Pe_s": 0.05}, 0.05),
 }
 
@@ -74,7 +60,7 @@ def run(limit, factor):
     scene = SCENES[scene_name]
     values = scene.resolve({k: str(v) for k, v in overrides.items()})
     setup = scene.build(values, dim, res)
-    base = derive(setup, values["dt_factor"], values["density_variation"])
+    base = derive_from(setup, values)
     sim = Solver(setup, base, values["density_error_bound"])
     sim.numerics = scaled(base, limit, factor)
     history, binding, steps, substeps = [], 0, 0, []

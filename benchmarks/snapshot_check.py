@@ -29,7 +29,7 @@ STEPS = 50
 
 
 def run_case(name, path):
-    from tisph.numerics import derive
+    from tisph.numerics import derive_from
     from tisph.scenes import SCENES
     from tisph.solver import Solver, init_taichi
 
@@ -38,7 +38,7 @@ def run_case(name, path):
     scene = SCENES[scene_name]
     values = scene.resolve(overrides)
     setup = scene.build(values, dim, res)
-    sim = Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]), values["density_error_bound"])
+    sim = Solver(setup, derive_from(setup, values), values["density_error_bound"])
     for _ in range(STEPS):
         sim.step()
     snap = sim.snapshot()

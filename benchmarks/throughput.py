@@ -101,7 +101,7 @@ def plain_periodic_setup(res, dim=3, h_factor=1.0, kernel="quintic"):
 
 
 def build_solver(cfg, arch, profiler=False):
-    from tisph.numerics import derive
+    from tisph.numerics import derive, derive_from
     from tisph.scenes import SCENES
     from tisph.solver import Solver, init_taichi
 
@@ -114,7 +114,7 @@ def build_solver(cfg, arch, profiler=False):
     scene = SCENES[scene_name]
     values = scene.resolve(overrides)
     setup = scene.build(values, cfg["dim"], cfg["res"])
-    numerics = derive(setup, values["dt_factor"], values["density_variation"])
+    numerics = derive_from(setup, values)
     return Solver(setup, numerics, values["density_error_bound"], fused=not profiler), setup
 
 

@@ -3,7 +3,7 @@ import numpy as np
 
 from tisph import checkpoint
 from tisph.model import FLUID, Phase, Setup, lattice
-from tisph.numerics import derive
+from tisph.numerics import derive, derive_from
 
 EMPTY_RUNNER = checkpoint.RunnerState(0.0, 0.0, [], {}, {}, [], None, None)  # a runner state at t = 0
 
@@ -67,7 +67,7 @@ def scene_solver(setup, values, fused=True, density_error_bound=None):
 
     bound = values["density_error_bound"] if density_error_bound is None else density_error_bound
     options = {"curvature": values["curvature"]} if "curvature" in values else {}  # scenes with an interface
-    return Solver(setup, derive(setup, values["dt_factor"], values["density_variation"]), bound, fused=fused,
+    return Solver(setup, derive_from(setup, values), bound, fused=fused,
                   **options)
 
 

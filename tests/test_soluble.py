@@ -13,7 +13,7 @@ import pytest
 from builders import disturb_shear_drop, record, scene_setup
 from builders import scene_solver as solver
 from tisph.model import FLUID
-from tisph.numerics import derive
+from tisph.numerics import derive, derive_from
 from tisph.params import InputError
 from tisph.solver import Solver, init_taichi
 
@@ -264,7 +264,7 @@ def test_limiters_keep_c_and_gamma_non_negative(ti_cpu):
     assert abs(out["surfactant_total_rel_drift"]) < 1e-13
 
     scene, values, setup = build("soluble_drop", {**overrides, "Pe_b": 1.0}, 2, 8)
-    num = derive(setup, values["dt_factor"], values["density_variation"])
+    num = derive_from(setup, values)
     interface_only = min(num.dt_bulk_diffusion, 1.0 / setup.surfactant.soluble.relaxation_rate,
                          0.125 * setup.h**2 * values["Pe_s"])
     sim = Solver(setup, replace(num, dt_surfactant=interface_only), values["density_error_bound"])

@@ -11,7 +11,7 @@ import os
 import tomllib
 from pathlib import Path
 
-from .numerics import derive
+from .numerics import derive_from
 from .options import STRUCTURAL
 from .params import InputError
 
@@ -46,7 +46,7 @@ class LiveParameters:
         parsed = parse_live(self.scene, changes)
         values = {**self.values, **parsed}
         setup = self.scene.build(values, self.dim, self.res)
-        numerics = derive(setup, values["dt_factor"], values["density_variation"])
+        numerics = derive_from(setup, values)
         self.sim.retune(setup, numerics)
         for key, new in parsed.items():
             if new != self.values[key]:

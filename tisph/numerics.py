@@ -7,10 +7,11 @@
 - Background pressure: EOS (P3) p = p0 (rho/rho0)^gamma + b gives the rest pressure p0 + b. It must keep the
   pressure positive everywhere (tensile instability otherwise), i.e. exceed the largest expected negative
   excursion, taken as rho U^2 + dp_cap. Rest pressure = max(p0, 2 (rho U^2 + dp_cap)), so b = that - p0.
-- Time step (Monaghan 2005; Hu & Adams 2006): dt = dt_factor * min(0.25 h/(c + |v|max), 0.125 h^2/nu,
-  0.25 sqrt(rho h^3 / (2 pi alpha_max))).
+- Time step (Monaghan 2005; Hu & Adams 2006): dt = dt_factor * min(f_cfl 0.25 h/(c + |v|max),
+  f_visc 0.125 h^2/nu, f_cap 0.25 sqrt(rho h^3 / (2 pi alpha_max))): each limit has its own safety factor
+  (`cfl_factor`, `viscous_factor`, `capillary_factor`; 1 = the quoted coefficients) under the common one.
 - Surfactant sub-steps: the explicit surface-diffusion limit 0.125 h^2 / max(D_s, D_n) (the analogue of the
-  viscous one) bounds only the surfactant update, which runs ceil(dt / (dt_factor dt_surfactant)) sub-steps
+  viscous one) bounds only the surfactant update, which runs ceil(dt / (dt_factor f_surf dt_surfactant)) sub-steps
   per fluid step on that step's geometry. At very low Pe_s it is far below the fluid step (Pe_s = 0.2,
   Re = 1: 5x below the viscous limit), and a sub-step costs a fraction of a fluid step.
 - Soluble surfactant (soluble.py) adds two limits to the sub-steps: bulk diffusion, half the positivity limit
@@ -53,15 +54,21 @@ class Numerics:
     dt_factor: float
     density_variation: float
     rho_min: float  # lightest phase, for the surface-tension limit
+    cfl_factor: float = 1.0  # each limit's own safety factor (DT), under the common dt_factor
+    viscous_factor: float = 1.0
+    capillary_factor: float = 1.0
+    surfactant_factor: float = 1.0
 
     @property
     def c_max(self) -> float:
         return max(self.sound_speed)
 
     def limits(self, v_max: float, alpha_max: float | None = None) -> dict:
-        """The fluid step's limits (DT) for the current maximum speed (and largest surface tension)."""
+        """The fluid step's limits (DT) for the current maximum speed (and largest surface tension), each times
+        its own safety factor."""
         dt_st = self.dt_surface_tension if alpha_max is None else surface_tension_dt(self, alpha_max)
-        return {"cfl": 0.25 * self.h / (self.c_max + v_max), "viscous": self.dt_viscous, "capillary": dt_st}
+        return {"cfl": self.cfl_factor * 0.25 * self.h / (self.c_max + v_max),
+                "viscous": self.viscous_factor * self.dt_viscous, "capillary": self.capillary_factor * dt_st}
 
     def dt(self, v_max: float, alpha_max: float | None = None) -> float:
         """The adaptive time step: dt_factor times the smallest limit."""
@@ -69,14 +76,14 @@ class Numerics:
 
     def surfactant_substeps(self, dt: float) -> int:
         """Surfactant sub-steps for a fluid step dt: each within the explicit diffusion limit."""
-        limit = self.dt_factor * self.dt_surfactant
+        limit = self.dt_factor * self.surfactant_factor * self.dt_surfactant
         return 1 if limit == math.inf else max(1, math.ceil(dt / limit * (1.0 - 1e-12)))
 
     @property
     def surfactant_substeps_max(self) -> int:
         """The sub-steps of a fluid step at the largest dt it can take (at rest: CFL, viscous and capillary limit
         at alpha; a larger alpha_max or any speed only shortens the step): the most a step runs."""
-        return self.surfactant_substeps(self.dt_factor * min(self.dt_cfl0, self.dt_viscous, self.dt_surface_tension))
+        return self.surfactant_substeps(self.dt(0.0))
 
     def as_dict(self) -> dict:
         return asdict(self) | {"surfactant_substeps_max": self.surfactant_substeps_max}
@@ -111,7 +118,20 @@ def soluble_dts(setup: Setup, h: float) -> tuple[float, float]:
     return (0.5 / (2.0 * d_b * pair_sum) if d_b > 0 else math.inf), (1.0 / rate if rate > 0 else math.inf)
 
 
-def derive(setup: Setup, dt_factor: float = 1.0, density_variation: float = 0.01) -> Numerics:
+LIMITS = ("cfl", "viscous", "capillary", "surfactant")  # the limits with a safety factor each: `<limit>_factor`
+
+
+def derive_from(setup: Setup, values: dict) -> Numerics:
+    """derive() with a scene's resolved numerical parameters (dt_factor, density_variation, the limit factors)."""
+    return derive(setup, values["dt_factor"], values["density_variation"],
+                  **{name: values[f"{name}_factor"] for name in LIMITS})
+
+
+def derive(setup: Setup, dt_factor: float = 1.0, density_variation: float = 0.01, **limit_factors) -> Numerics:
+    """The numerics of a set-up; limit_factors: cfl, viscous, capillary, surfactant (1 each by default)."""
+    unknown = set(limit_factors) - set(LIMITS)
+    if unknown:
+        raise TypeError(f"unknown limit factors {sorted(unknown)}: allowed {', '.join(LIMITS)}")
     h = setup.h
     U, L, delta = setup.velocity_scale, setup.length_scale, density_variation
     rho_min = min(p.rho0 for p in setup.phases)
@@ -128,6 +148,6 @@ def derive(setup: Setup, dt_factor: float = 1.0, density_variation: float = 0.01
         dt_cfl0=0.25 * h / max(sound), dt_viscous=0.125 * h**2 / nu_max if nu_max > 0 else math.inf,
         dt_surface_tension=math.inf, dt_surfactant=min(surfactant_dt(setup, h), dt_bulk, dt_exchange),
         dt_bulk_diffusion=dt_bulk, dt_exchange=dt_exchange, dt_factor=dt_factor,
-        density_variation=delta, rho_min=rho_min,
+        density_variation=delta, rho_min=rho_min, **{f"{k}_factor": float(v) for k, v in limit_factors.items()},
     )
     return replace(num, dt_surface_tension=surface_tension_dt(num, setup.alpha))

@@ -26,7 +26,7 @@ from .live import LiveFile, LiveParameters, parse_live
 from .memory import check_memory
 from .movie import FrameWriter, render_final
 from .neighbors import DomainError, NeighbourOverflow
-from .numerics import derive
+from .numerics import derive_from
 from .options import RESUMABLE, SAVED
 from .params import InputError, parse_res
 from .presets import apply_preset
@@ -144,7 +144,7 @@ def prepare(request: RunRequest) -> Prepared:
     values = scene.resolve({**req.overrides, **initial_live})
     check_memory(scene, values, req.dim, req.res, req.arch, req.precision)  # before any particle array exists
     setup = scene.build(values, req.dim, req.res)
-    numerics = derive(setup, values["dt_factor"], values["density_variation"])
+    numerics = derive_from(setup, values)
     out = Path(req.out or f"runs/{scene.name}-{req.dim}d")
     rundir.check_writable(out)
     return Prepared(req, scene, values, setup, numerics, out, live_file)

@@ -9,11 +9,22 @@ from ..kernel import KERNELS, SUPPORT_FACTOR
 from ..model import FLUID, WALL, Setup, lattice, wall_layers
 from ..params import InputError, Param, ParamSet
 
+# The largest safety factor of each time-step limit that benchmarks/dt_limits.py finds stable and accurate
+# (benchmarks/results/dt_limits.json): a limit's factor times dt_factor may not exceed it.
+STEP_FACTOR_MAX = {"cfl": 8.0, "viscous": 3.0, "capillary": 3.0, "surfactant": 4.0}
+
 NUMERICAL = (
     Param("h_factor", 1.0, "-", "smoothing length h / particle spacing dx", 1.0, 2.0),
     Param("kernel", "quintic", "-", "smoothing kernel (kernel.py): the paper's quintic spline (support 3h) or "
           "Wendland C2 / C4 (support 2h: at h_factor 1.5 they reach as far as the quintic at 1)", choices=KERNELS),
-    Param("dt_factor", 1.0, "-", "safety factor on the adaptive time step", 0.05, 1.5),
+    Param("dt_factor", 1.0, "-", "common safety factor on the adaptive time step (times each limit's own)", 0.05, 1.5),
+    Param("cfl_factor", 1.0, "-", "safety factor of the CFL limit 0.25 h/(c + |v|max) (DT)", 0.05, STEP_FACTOR_MAX["cfl"]),
+    Param("viscous_factor", 1.0, "-", "safety factor of the viscous limit 0.125 h^2/nu (DT)", 0.05,
+          STEP_FACTOR_MAX["viscous"]),
+    Param("capillary_factor", 1.0, "-", "safety factor of the surface-tension limit (DT)", 0.05,
+          STEP_FACTOR_MAX["capillary"]),
+    Param("surfactant_factor", 1.0, "-", "safety factor of the surfactant sub-step limit (DT)", 0.05,
+          STEP_FACTOR_MAX["surfactant"]),
     Param("density_variation", 0.01, "-", "admissible density variation delta of the sound-speed analysis",
           0.001, 0.05),
     Param("density_error_bound", 0.1, "-", "stop (exit 3) when |rho/rho0 - 1| exceeds this", 0.01, 0.5),
@@ -43,7 +54,9 @@ class Scene:
     params: ParamSet
 
     def resolve(self, overrides: dict) -> dict:
-        return self.params.resolve(overrides)
+        values = self.params.resolve(overrides)
+        check_step_factors(values)
+        return values
 
     def check(self, values: dict, dim: int, res: float) -> None:
         """The input checks of build() that need no particle (box lengths against dx and the kernel support,
@@ -82,6 +95,15 @@ class Scene:
     def metrics(self, sim, values: dict, history: list) -> dict:
         """Final scene metrics for summary.json."""
         return {}
+
+
+def check_step_factors(values: dict):
+    """Each limit's factor times dt_factor within STEP_FACTOR_MAX (each alone is within it by its range)."""
+    for limit, top in STEP_FACTOR_MAX.items():
+        product = values["dt_factor"] * values[f"{limit}_factor"]
+        if product > top * (1 + 1e-12):
+            raise InputError(f"parameters 'dt_factor' x '{limit}_factor' = {product:g}: allowed at most {top:g}, "
+                             f"the largest {limit} factor benchmarks/dt_limits.py finds stable")
 
 
 def with_numerics(*params) -> ParamSet:
