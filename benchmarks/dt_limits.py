@@ -8,11 +8,12 @@ the scaled limit set):
   cfl        Couette start-up at Re = 10 (the viscous limit 11x looser), t = 1, error: L2 of u_x(z) against
              the Fourier series;
   viscous    Couette start-up at Re = 0.05 (the CFL limit 16x looser), t = 0.1, the same error;
-  capillary  static drop, La = 1e5, R/dx = 30, density_variation 5 %, t = 0.5, error: the Laplace jump of
+  capillary  static drop, La = 1e5, R/dx = 30, density_variation 3 %, t = 0.5, error: the Laplace jump of
              the mean over t in [0.25, 0.5] (in the start-up transient: a blow-up shows, a small change does
              not). The sound speed follows the capillary pressure, c^2 >= dp_cap / (rho delta), so the CFL
              limit is only sqrt(2 pi delta R / h) times the capillary one: 1.37x looser at delta = 1 % and
-             3.07x at 5 % (R/dx = 30); beyond that factor the CFL limit sets the step (binding_share < 1);
+             2.38x at 3 % (R/dx = 30; at 5 % the start-up density error passes 10 %); beyond that factor
+             the CFL limit sets the step (binding_share < 1);
   surfactant surface diffusion of a k = 2 mode, Pe_s = 0.05 (its sub-step limit sets ~30 sub-steps), t = 0.05,
              error: the decay rate against k^2 D_s / R^2; the sub-step limit is scaled.
 A run fails when the solver stops it (NaN, speed above the sound speed, density error past 10 %, Gamma < 0)
@@ -46,7 +47,7 @@ def scaled(base: Numerics, limit: str, factor: float) -> Numerics:
 CASES = {  # limit: (scene, dim, res, overrides, t_end)
     "cfl": ("couette", 2, 10, {"Re": 10.0}, 1.0),
     "viscous": ("couette", 2, 10, {"Re": 0.05}, 0.1),
-    "capillary": ("static_drop", 2, 30, {"La": 1e5, "density_variation": 0.05}, 0.5),
+    "capillary": ("static_drop", 2, 30, {"La": 1e5, "density_variation": 0.03}, 0.5),
     "surfactant": ("surfactant_diffusion", 2, 10, {"Pe_s": 0.05}, 0.05),
 }
 
