@@ -19,7 +19,7 @@ the scaled limit set):
 A run fails when the solver stops it (NaN, speed above the sound speed, density error past 10 %, Gamma < 0)
 or when its error exceeds 10x the f = 1 error (an instability that the checks did not catch).
 Writes benchmarks/results/dt_limits.json (with the commit) and .png. The largest factor that passes is each
-limit's upper bound, STEP_FACTOR_MAX in tisph/scenes/base.py (tests/test_numerics.py checks the two agree).
+limit's upper bound, STEP_FACTOR_MAX in tisph/numerics.py (tests/test_numerics.py checks the two agree).
 
     python benchmarks/dt_limits.py [--factors 1,1.5,2,3,4,6,8] [--limits cfl,viscous,capillary,surfactant]
 """
@@ -40,7 +40,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def scaled(base: Numerics, limit: str, factor: float) -> Numerics:
     """The derived numerics with one limit's own safety factor (`<limit>_factor`, DT) set to factor, also beyond
-    the range the scene parameter allows (tisph.scenes.base.STEP_FACTOR_MAX, which this benchmark sets)."""
+    the range the scene parameter allows (tisph.numerics.STEP_FACTOR_MAX, which this benchmark sets)."""
     return dataclasses.replace(base, **{f"{limit}_factor": factor})
 
 

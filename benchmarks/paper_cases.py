@@ -70,10 +70,10 @@ def load_run(out: Path) -> dict:
 
 
 def block_error(values, blocks=BLOCKS) -> float:
-    """Standard error of a time mean from the scatter of `blocks` consecutive block means (the samples of D(t)
-    are correlated over about one time unit, so the plain sample error would be too small)."""
-    means = np.array([b.mean() for b in np.array_split(values, blocks)])
-    return float(means.std(ddof=1) / np.sqrt(blocks))
+    """Standard error of a time mean (tisph.diagnostics.block_standard_error over BLOCKS blocks)."""
+    from tisph.diagnostics import block_standard_error
+
+    return block_standard_error(values, blocks)
 
 
 def tabulate(run: dict, window) -> dict:

@@ -100,9 +100,10 @@ BLOCKS = 8  # the window mean's standard error from BLOCKS block means (the seri
 def window_stats(dp, exact) -> dict:
     """Fluctuation (std / exact) of a Laplace-jump series over the window, and the standard error of its mean
     relative to exact, from BLOCKS consecutive block means (a mean error below about twice this is noise)."""
+    from tisph.diagnostics import block_standard_error
+
     dp = np.asarray(dp, float)
-    blocks = np.array([b.mean() for b in np.array_split(dp, BLOCKS)])
-    return {"fluctuation": float(dp.std() / exact), "error_se": float(blocks.std(ddof=1) / np.sqrt(BLOCKS) / exact)}
+    return {"fluctuation": float(dp.std() / exact), "error_se": block_standard_error(dp, BLOCKS) / exact}
 
 
 def runnable_parts(parts: list, pysph_python) -> tuple[list, list]:

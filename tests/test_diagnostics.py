@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from tisph.diagnostics import (
+    block_standard_error,
     carrier_labels,
     decay_rate,
     deformation,
@@ -348,3 +349,15 @@ def test_decay_rate():
     assert abs(decay_rate(t, -2.0 * np.exp(-0.7 * t)) - 0.7) < 1e-12    # uses |amplitude|
     assert abs(decay_rate(t, np.exp(0.3 * t)) + 0.3) < 1e-12             # growth -> negative rate
     assert np.isnan(decay_rate([0.0], [1.0]))
+
+
+def test_block_standard_error_of_white_and_correlated_noise():
+    """White noise: the block error is the plain standard error of the mean, sigma / sqrt(n) (within the scatter of
+    8 blocks, ~25 %); a slow oscillation over the window makes it much larger than the plain one, which is why
+    the time means use it."""
+    rng = np.random.default_rng(1)
+    white = rng.normal(0.0, 2.0, 4000)
+    assert block_standard_error(white) == pytest.approx(2.0 / np.sqrt(4000), rel=0.5)
+    t = np.linspace(0, 1, 4000)
+    slow = np.sin(2 * np.pi * 1.5 * t) + rng.normal(0.0, 0.01, 4000)
+    assert block_standard_error(slow) > 20 * slow.std() / np.sqrt(4000)

@@ -165,6 +165,7 @@ def test_laplace_jump_coarse(tmp_path):
     print(f"\nLaplace jump R/dx = 10: {s['laplace_dp']:.4f} (error {s['laplace_rel_error']:.3%}), "
           f"std {s['laplace_dp_std_rel']:.3%}, spurious speed {s['max_spurious_speed']:.3g}")
     assert s["laplace_rel_error"] < 0.015
+    assert 0 < s["laplace_rel_error_se"] < s["laplace_dp_std_rel"]  # the mean's error, below the fluctuation
     assert s["max_spurious_speed"] < 0.005 * 10.0  # 0.5 % of the capillary velocity alpha/eta = 10 (La = 100);
     # measured 0.031
 

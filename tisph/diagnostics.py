@@ -315,3 +315,11 @@ def decay_rate(t, amplitude):
         return float("nan")
     slope = np.polyfit(t[m], np.log(A[m]), 1)[0]
     return float(-slope)
+
+
+def block_standard_error(values, blocks: int = 8) -> float:
+    """Standard error of the time mean of a correlated series, from the scatter of `blocks` consecutive block
+    means (the samples of a run's diagnostics are correlated over about one time unit, so the plain sample
+    error would be too small): std(block means) / sqrt(blocks)."""
+    means = np.array([b.mean() for b in np.array_split(np.asarray(values, float), blocks)])
+    return float(means.std(ddof=1) / np.sqrt(blocks))

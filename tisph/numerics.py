@@ -54,10 +54,10 @@ class Numerics:
     dt_factor: float
     density_variation: float
     rho_min: float  # lightest phase, for the surface-tension limit
-    cfl_factor: float = 1.0  # each limit's own safety factor (DT), under the common dt_factor
-    viscous_factor: float = 1.0
-    capillary_factor: float = 1.0
-    surfactant_factor: float = 1.0
+    cfl_factor: float  # each limit's own safety factor (DT), under the common dt_factor
+    viscous_factor: float
+    capillary_factor: float
+    surfactant_factor: float
 
     @property
     def c_max(self) -> float:
@@ -118,7 +118,13 @@ def soluble_dts(setup: Setup, h: float) -> tuple[float, float]:
     return (0.5 / (2.0 * d_b * pair_sum) if d_b > 0 else math.inf), (1.0 / rate if rate > 0 else math.inf)
 
 
-LIMITS = ("cfl", "viscous", "capillary", "surfactant")  # the limits with a safety factor each: `<limit>_factor`
+# Each time-step limit's own safety factor (DT, the scene parameter `<limit>_factor`): its default, and the
+# largest factor benchmarks/dt_limits.py finds stable and accurate (benchmarks/results/dt_limits.json), which
+# the factor times dt_factor may not exceed (scenes/base.py check_step_factors).
+STEP_FACTOR_DEFAULT = {"cfl": 1.0, "viscous": 1.0, "capillary": 1.0, "surfactant": 1.0}
+STEP_FACTOR_MAX = {"cfl": 8.0, "viscous": 3.0, "capillary": 2.0, "surfactant": 4.0}
+LIMITS = tuple(STEP_FACTOR_MAX)
+DENSITY_VARIATION = 0.01  # the default admissible density variation delta of the sound speed (C)
 
 
 def derive_from(setup: Setup, values: dict) -> Numerics:
@@ -127,11 +133,14 @@ def derive_from(setup: Setup, values: dict) -> Numerics:
                   **{name: values[f"{name}_factor"] for name in LIMITS})
 
 
-def derive(setup: Setup, dt_factor: float = 1.0, density_variation: float = 0.01, **limit_factors) -> Numerics:
-    """The numerics of a set-up; limit_factors: cfl, viscous, capillary, surfactant (1 each by default)."""
+def derive(setup: Setup, dt_factor: float = 1.0, density_variation: float = DENSITY_VARIATION,
+           **limit_factors) -> Numerics:
+    """The numerics of a set-up; limit_factors: cfl, viscous, capillary, surfactant (STEP_FACTOR_DEFAULT where
+    not given)."""
     unknown = set(limit_factors) - set(LIMITS)
     if unknown:
         raise TypeError(f"unknown limit factors {sorted(unknown)}: allowed {', '.join(LIMITS)}")
+    limit_factors = {**STEP_FACTOR_DEFAULT, **limit_factors}
     h = setup.h
     U, L, delta = setup.velocity_scale, setup.length_scale, density_variation
     rho_min = min(p.rho0 for p in setup.phases)

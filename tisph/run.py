@@ -188,8 +188,11 @@ def describe(prep: Prepared) -> str:
     soluble = soluble_constants(st)
     return (f"{prep.scene.name} {prep.request.dim}D: {st.n_fluid} fluid + {st.n_wall} wall particles, "
             f"dx = {n.dx:.4g}, h = {n.h:.4g}, c = {n.c_max:.4g}, p0 = {n.p0:.4g}, b = {n.b:.4g}, "
-            f"dt limits: CFL {n.dt_cfl0:.3g}, viscous {n.dt_viscous:.3g}, surface tension {n.dt_surface_tension:.3g}"
-            + (f", surfactant sub-step {n.dt_surfactant:.3g} (up to {n.surfactant_substeps_max} a step)"
+            f"dt = {n.dt_factor:g} x min(CFL {n.dt_cfl0:.3g} x {n.cfl_factor:g}, viscous {n.dt_viscous:.3g} x "
+            f"{n.viscous_factor:g}, surface tension {n.dt_surface_tension:.3g} x {n.capillary_factor:g}) = "
+            f"{n.dt(0.0):.3g} at rest"
+            + (f", surfactant sub-step {n.dt_surfactant:.3g} x {n.surfactant_factor:g} (up to "
+               f"{n.surfactant_substeps_max} a step)"
                if n.dt_surfactant < float("inf") else "")
             + ("; soluble: " + ", ".join(f"{k} {v:.4g}" for k, v in soluble.items())
                + f", bulk diffusion dt {n.dt_bulk_diffusion:.3g}, exchange dt {n.dt_exchange:.3g}"

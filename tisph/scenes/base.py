@@ -7,27 +7,21 @@ import numpy as np
 
 from ..kernel import KERNELS, SUPPORT_FACTOR
 from ..model import FLUID, WALL, Setup, lattice, wall_layers
+from ..numerics import DENSITY_VARIATION, STEP_FACTOR_DEFAULT, STEP_FACTOR_MAX
 from ..params import InputError, Param, ParamSet
 
-# The largest safety factor of each time-step limit that benchmarks/dt_limits.py finds stable and accurate
-# (benchmarks/results/dt_limits.json): a limit's factor times dt_factor may not exceed it.
-STEP_FACTOR_MAX = {"cfl": 8.0, "viscous": 3.0, "capillary": 2.0, "surfactant": 4.0}
-
+LIMIT_NAMES = {"cfl": "the CFL limit 0.25 h/(c + |v|max)", "viscous": "the viscous limit 0.125 h^2/nu",
+               "capillary": "the surface-tension limit", "surfactant": "the surfactant sub-step limit"}
 NUMERICAL = (
     Param("h_factor", 1.0, "-", "smoothing length h / particle spacing dx", 1.0, 2.0),
     Param("kernel", "quintic", "-", "smoothing kernel (kernel.py): the paper's quintic spline (support 3h) or "
           "Wendland C2 / C4 (support 2h: at h_factor 1.5 they reach as far as the quintic at 1)", choices=KERNELS),
-    Param("dt_factor", 1.0, "-", "common safety factor on the adaptive time step (times each limit's own)", 0.05, 1.5),
-    Param("cfl_factor", 1.0, "-", "safety factor of the CFL limit 0.25 h/(c + |v|max) (DT)", 0.05,
-          STEP_FACTOR_MAX["cfl"]),
-    Param("viscous_factor", 1.0, "-", "safety factor of the viscous limit 0.125 h^2/nu (DT)", 0.05,
-          STEP_FACTOR_MAX["viscous"]),
-    Param("capillary_factor", 1.0, "-", "safety factor of the surface-tension limit (DT)", 0.05,
-          STEP_FACTOR_MAX["capillary"]),
-    Param("surfactant_factor", 1.0, "-", "safety factor of the surfactant sub-step limit (DT)", 0.05,
-          STEP_FACTOR_MAX["surfactant"]),
-    Param("density_variation", 0.01, "-", "admissible density variation delta of the sound-speed analysis",
-          0.001, 0.05),
+    Param("dt_factor", 1.0, "-", "common safety factor on the adaptive time step (times each limit's own)", 0.05,
+          1.5),
+    *(Param(f"{limit}_factor", STEP_FACTOR_DEFAULT[limit], "-", f"safety factor of {what} (DT)", 0.05,
+            STEP_FACTOR_MAX[limit]) for limit, what in LIMIT_NAMES.items()),
+    Param("density_variation", DENSITY_VARIATION, "-", "admissible density variation delta of the sound-speed "
+          "analysis", 0.001, 0.05),
     Param("density_error_bound", 0.1, "-", "stop (exit 3) when |rho/rho0 - 1| exceeds this", 0.01, 0.5),
     Param("curvature", "tangential", "-", "curvature normalisation (interface.py): tangential second moment or "
           "the paper's reproducing divergence", choices=("tangential", "reproducing")),

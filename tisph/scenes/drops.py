@@ -183,13 +183,15 @@ class DropAtRest(Scene):
 class StaticDrop(DropAtRest):
     name = "static_drop"
     help = "drop at rest in a periodic box: Laplace pressure jump and spurious currents"
-    default_t_end = 5.0
+    default_t_end = 10.0  # the lattice start-up transient lasts t ~ 5-10 in 2D: the window [5, 10] is settled
     params = with_numerics(*rest_params())
 
     def columns(self, sim, values, snap, previous=None):
         return {"laplace_dp": laplace_jump(sim, snap), **drop_columns(sim, snap, previous)}
 
     def metrics(self, sim, values, history):
+        """The Laplace jump as the mean over the second half of the run (the settled part at the default t_end),
+        its relative error and that error's block standard error (8 blocks; None with fewer than 16 rows)."""
         t = np.array([h["t"] for h in history])
         late = t >= t[-1] / 2
         dp = np.array([h["laplace_dp"] for h in history])[late]
@@ -197,6 +199,7 @@ class StaticDrop(DropAtRest):
         speed = np.array([h["max_speed"] for h in history])[late]
         return {"laplace_dp": float(dp.mean()), "laplace_dp_exact": exact,
                 "laplace_rel_error": float(abs(dp.mean() - exact) / exact),
+                "laplace_rel_error_se": diagnostics.block_standard_error(dp) / exact if len(dp) >= 16 else None,
                 "laplace_dp_std": float(dp.std()), "laplace_dp_std_rel": float(dp.std() / exact),
                 "laplace_dp_final": float(dp[-1]), "max_spurious_speed": float(speed.max()),
                 "mean_spurious_speed": float(speed.mean()),
