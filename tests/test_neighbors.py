@@ -91,6 +91,28 @@ def test_neighbour_lists_equal_brute_force(ti_cpu, case, h_factor):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+def test_particles_just_below_the_periodic_end_are_found(ti_cpu, dim):
+    """A particle a few ulps below the upper end hi of a periodic axis (where the shear box's wrap leaves it)
+    whose cell coordinate (x - origin) / size rounds up to ncell: it is in the last cell, and every neighbour
+    lists it (binned into cell 0 by a modulo, it was missed from both sides: its neighbours then lost up to
+    11 % of their density for one step, the Couette start-up at dt = 0.00125)."""
+    rng = np.random.default_rng(5)
+    lo, hi = np.full(dim, -0.5), np.full(dim, 0.5)
+    n = 400 if dim == 2 else 1500
+    dx = (1.0 / n) ** (1 / dim)
+    support = 3.0 * dx
+    x = lo + rng.uniform(0.0, 1.0, (n, dim))
+    x[:20, 0] = np.nextafter(hi[0], lo[0])  # 0.49999999999999994: (x + 0.5) / 0.1 rounds to 10.0 at dx = 0.1
+    x[20:40, 0] = np.nextafter(np.nextafter(hi[0], lo[0]), lo[0])
+    axes = ("periodic",) * dim
+    kind = np.full(n, FLUID)
+    got = grid_pairs(x, kind, lo, hi, axes, support, dx)
+    want = brute_force(x, kind, lo, hi, axes, support)
+    assert any(i < 20 for i, _, _ in want)
+    assert got == want, f"missing {sorted(want - got)[:5]}, extra {sorted(got - want)[:5]}"
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 def test_walls_list_fluid_only(ti_cpu, dim):
     """Wall particles in the padded z layers: fluid-wall pairs are listed both ways, wall-wall never."""
     rng = np.random.default_rng(3)

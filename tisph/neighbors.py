@@ -159,13 +159,19 @@ class NeighbourGrid:
     def cell_coord(self, p):
         """Integer cell coordinates of p; a non-finite or far-off coordinate (a blown-up particle, which the
         solver's check reports after the step) goes to cell 0: a float-to-int cast of NaN is undefined and
-        indexed memory far outside the grid (a segmentation fault instead of exit 3)."""
+        indexed memory far outside the grid (a segmentation fault instead of exit 3). On a periodic axis the
+        coordinate is clamped into [0, ncell - 1]: positions there are wrapped into [lo, hi), but for x an ulp
+        below hi the quotient rounds up to ncell; that particle is in the last cell, and binned anywhere else
+        (a modulo puts it in cell 0, next to lo) its neighbours' scans would shift it by the wrong period and
+        miss it."""
         c = ti.Vector([0] * self.dim)
         for a in ti.static(range(self.dim)):
             q = (p[a] - self.origin[a]) / self.cell_size[a]
             if not abs(q) < 1e9:  # NaN compares false
                 q = 0.0
             c[a] = ti.cast(ti.floor(q), ti.i32)
+            if ti.static(self.periodic[a]):
+                c[a] = ti.min(ti.max(c[a], 0), self.ncell[a] - 1)
         return c
 
     @ti.func
@@ -185,12 +191,10 @@ class NeighbourGrid:
         for c in self.cell_count:
             self.cell_count[c] = 0
         for i in range(self.n):
-            c = self.cell_coord(self.x[i])
+            c = self.cell_coord(self.x[i])  # periodic axes: in [0, ncell - 1] already
             for a in ti.static(range(self.dim)):
-                if ti.static(self.periodic[a]):
-                    c[a] = c[a] % self.ncell[a]
-                else:  # a particle outside the padded grid (a failing run) goes to the nearest cell
-                    c[a] = ti.min(ti.max(c[a], 0), self.ncell[a] - 1)
+                if ti.static(not self.periodic[a]):  # a particle outside the padded grid (a failing run) goes
+                    c[a] = ti.min(ti.max(c[a], 0), self.ncell[a] - 1)  # to the nearest cell
             lin = self.linear(c)
             self.cell_of[i] = lin
             ti.atomic_add(self.cell_count[lin], 1)
