@@ -145,18 +145,17 @@ def res_for(n_fluid: float) -> int:
 def time_steps(scene, values: dict, res: int, t_end: float) -> dict:
     """Steps to t_end at res: numerics.derive on a SMALL_RES build with its spacing set to the target's (the
     numerics depend on the particles only through dx, so every limit is derived at the target h)."""
-    from tisph.numerics import derive_from, surface_tension_dt
+    from tisph.numerics import derive_from
 
     setup = scene.build(values, DIM, SMALL_RES)
     setup = replace(setup, dx=1.0 / res)
     num = derive_from(setup, values)
-    h = num.h
     alpha_max = setup.surfactant.alpha_hat if setup.surfactant is not None else setup.alpha  # Solver.alpha_max
     dt = num.dt(abs(setup.u_wall), alpha_max)  # |v|max ~ the wall speed
     return {"dt": dt, "steps": math.ceil(t_end / dt), "surfactant_substeps": num.surfactant_substeps(dt),
-            "surfactant": setup.surfactant is not None,
-            "limits": {"cfl": 0.25 * h / (num.c_max + abs(setup.u_wall)), "viscous": num.dt_viscous,
-                       "surface_tension": surface_tension_dt(num, alpha_max), "surfactant": num.dt_surfactant}}
+            "surfactant": setup.surfactant is not None,  # each limit times its safety factor:
+            "limits": {**num.limits(abs(setup.u_wall), alpha_max),
+                       "surfactant": num.surfactant_substep()}}
 
 
 # ---- the cost model -----------------------------------------------------------------------------------

@@ -9,7 +9,8 @@ step costs in accuracy, at one resolution):
   breakup-3d      fig4-clean (Ca 0.4, the 18R box), 3D, R/dx 6, half box, t = 5: D, angle over [3, 5]
                   (the issue's comparison case); with --t-end 35 also the pinch time (the first output time
                   with two or more droplets) and the droplet count at the end;
-  shear-2d        fig2-clean, 2D, R/dx 10, t = 10: D, angle over [5, 10].
+  shear-2d        fig2-clean, 2D, R/dx 20, t = 10: D, angle over [5, 10] (the viscous limit binds here:
+                  0.125 h^2/nu is 0.56x the CFL limit).
 The reference is the numerics before the per-limit factors (REFERENCE: every factor 1, density_variation 1 %),
 written out, so that it stays the same when the defaults change; `defaults` is the code's current defaults.
 A variant passes when |D - D_ref| <= 1 % of D_ref, and the pinch time (where measured) is within 0.5.
@@ -17,6 +18,7 @@ Writes benchmarks/results/step_front.json (with the commit and every run's comma
 relative D change against wall time, per case, the passing variants filled).
 
     python benchmarks/step_front.py [--cases shear-3d-clean,...] [--variants reference,cfl3,...] [--work DIR]
+        [--threads 1]   (the committed result: --threads 1, two cases at a time sharing the 2 cores)
 """
 import argparse
 import json
@@ -36,7 +38,7 @@ CASES = {  # name: (preset, dim, res, --set, t_end, window)
     "shear-3d-clean": ("fig2-clean", 3, 5, {"half_y": "true"}, 5.0, (3.0, 5.0)),
     "shear-3d-laden": ("fig2-surfactant", 3, 5, {"half_y": "true"}, 5.0, (3.0, 5.0)),
     "breakup-3d": ("fig4-clean", 3, 6, {"half_y": "true"}, 5.0, (3.0, 5.0)),
-    "shear-2d": ("fig2-clean", 2, 10, {}, 10.0, (5.0, 10.0)),
+    "shear-2d": ("fig2-clean", 2, 20, {}, 10.0, (5.0, 10.0)),
 }
 REFERENCE = {"dt_factor": 1.0, "cfl_factor": 1.0, "viscous_factor": 1.0, "capillary_factor": 1.0,
              "surfactant_factor": 1.0, "density_variation": 0.01}
@@ -51,7 +53,9 @@ VARIANTS = {  # label: (--set over REFERENCE, extra options); "defaults" sets no
     "cfl3-visc2-cap2": ({**REFERENCE, "cfl_factor": 3.0, "viscous_factor": 2.0, "capillary_factor": 2.0}, ()),
     "cfl3-visc3-cap1.5-surf3": ({**REFERENCE, "cfl_factor": 3.0, "viscous_factor": 3.0, "capillary_factor": 1.5,
                                  "surfactant_factor": 3.0}, ()),
-    "cfl4-visc3-cap3": ({**REFERENCE, "cfl_factor": 4.0, "viscous_factor": 3.0, "capillary_factor": 3.0}, ()),
+    "cfl3-visc2-cap1.5-surf3": ({**REFERENCE, "cfl_factor": 3.0, "viscous_factor": 2.0, "capillary_factor": 1.5,
+                                 "surfactant_factor": 3.0}, ()),
+    "cfl4-visc3-cap2": ({**REFERENCE, "cfl_factor": 4.0, "viscous_factor": 3.0, "capillary_factor": 2.0}, ()),
     "delta2": ({**REFERENCE, "density_variation": 0.02}, ()),
     "delta3": ({**REFERENCE, "density_variation": 0.03}, ()),
     "delta5": ({**REFERENCE, "density_variation": 0.05}, ()),
@@ -60,6 +64,14 @@ VARIANTS = {  # label: (--set over REFERENCE, extra options); "defaults" sets no
     "f32": (REFERENCE, ("--precision", "f32")),
     "wendland_c2-h1.5": ({**REFERENCE, "kernel": "wendland_c2", "h_factor": 1.5}, ()),
     "wendland_c4-h2": ({**REFERENCE, "kernel": "wendland_c4", "h_factor": 2.0}, ()),
+}
+NEW_DEFAULTS = "cfl3-visc2-cap1.5-surf3"  # tisph/numerics.py STEP_FACTOR_DEFAULT, chosen from this front
+PLAN = {  # the variants each case runs by default: the whole front on the cheapest case, then the candidates
+    "shear-3d-clean": ["reference", "cfl2", "cfl3", "cfl3-cap1.5", "cfl3-visc3-cap1.5-surf3", "delta2", "delta3",
+                       "f32", "wendland_c2-h1.5"],
+    "shear-3d-laden": ["reference", NEW_DEFAULTS, "cfl3-cap1.5"],
+    "breakup-3d": ["reference", NEW_DEFAULTS, "cfl3-cap1.5"],
+    "shear-2d": ["reference", NEW_DEFAULTS, "cfl3-visc3-cap1.5-surf3"],
 }
 D_TOLERANCE, PINCH_TOLERANCE = 0.01, 0.5
 
@@ -131,7 +143,7 @@ def judge(rows: list) -> list:
     return rows
 
 
-def plot(rows: list, path: Path):
+def plot(rows: list, path: Path, threads: int):
     fig, ax = figure(figsize=(7.5, 4.8), dpi=110)
     for case in dict.fromkeys(r["case"] for r in rows):
         pts = [r for r in rows if r["case"] == case and "D_rel_change" in r]
@@ -143,14 +155,14 @@ def plot(rows: list, path: Path):
     ax.axhline(100 * D_TOLERANCE, color="k", ls=":", lw=1)
     ax.set_yscale("log")
     ax.set_xscale("log")
-    finish(fig, ax, path, "wall time (s, 2 threads)", "|D - D_ref| / D_ref (%)",
+    finish(fig, ax, path, f"wall time (s, {threads} Taichi thread(s) a run)", "|D - D_ref| / D_ref (%)",
            "time-step front: D change against wall time (filled: within 1 %)")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", default=",".join(CASES))
-    ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--variants", default=None, help="for every case (default: each case's PLAN)")
     ap.add_argument("--t-end", type=float, default=None, help="end time for every case (default: each case's)")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--work", default=str(ROOT / "runs" / "step_front"))
@@ -158,7 +170,7 @@ def main():
     args = ap.parse_args()
     work, rows = Path(args.work), []
     for case in args.cases.split(","):
-        for variant in args.variants.split(","):
+        for variant in (args.variants.split(",") if args.variants else PLAN[case]):
             rows.append(run(case, variant, work, args.threads, args.t_end))
             print(json.dumps(rows[-1]), flush=True)
     judge(rows)
@@ -166,7 +178,7 @@ def main():
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps({**provenance("python benchmarks/step_front.py"),
                                                     "reference": REFERENCE, "rows": rows}, indent=1) + "\n")
-    plot(rows, out.with_suffix(".png"))
+    plot(rows, out.with_suffix(".png"), args.threads)
     print(f"wrote {out}.json and .png")
 
 

@@ -44,10 +44,15 @@ def disturb_shear_drop(st, rng) -> None:
     st.gamma_init = 1.0 + 0.5 * rng.uniform(-1.0, 1.0, len(x))
 
 
-def make_solver(setup, dt_factor=1.0, **kwargs):
+UNIT_FACTORS = {"cfl": 1.0, "viscous": 1.0, "capillary": 1.0, "surfactant": 1.0}  # each limit's quoted coefficient
+
+
+def make_solver(setup, dt_factor=1.0, factors=None, **kwargs):
+    """A Solver of a Setup with its derived numerics: the default step factors, or `factors` (e.g. UNIT_FACTORS,
+    for a test sized by a number of steps of the step before the factors)."""
     from tisph.solver import Solver
 
-    return Solver(setup, derive(setup, dt_factor), **kwargs)
+    return Solver(setup, derive(setup, dt_factor, **(factors or {})), **kwargs)
 
 
 def scene_setup(name, dim, res, **overrides):

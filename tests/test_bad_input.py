@@ -45,7 +45,7 @@ BAD_INPUTS = {  # name: (arguments; {EARLIER} is an earlier run directory, {TMP}
     "viscosity-ratio-zero": (["shear_drop", "--set", "viscosity_ratio=0"], "'viscosity_ratio'"),
     "density-ratio-too-large": (["shear_drop", "--set", "density_ratio=1e5"], "'density_ratio'"),
     "dt-factor-too-large": (["couette", "--set", "dt_factor=3"], "'dt_factor'"),
-    "cfl-factor-too-large": (["couette", "--set", "cfl_factor=7"], "'cfl_factor'"),
+    "cfl-factor-too-large": (["couette", "--set", "cfl_factor=9"], "'cfl_factor'"),
     "factor-product-too-large": (["couette", "--set", "dt_factor=1.5", "--set", "viscous_factor=3"],
                                  "'dt_factor' x 'viscous_factor' = 4.5: allowed at most 3"),
     "drop-larger-than-box": (["static_drop", "--res", "5", "--set", "box=3"], "'box'"),

@@ -77,14 +77,15 @@ def assert_same_run(a: Path, b: Path):
 def test_resume_equals_uninterrupted_run(tmp_path):
     common = [*COUETTE, "--t-end", "0.1", "--output-interval", "0.007", "--checkpoint-every", "20"]
     assert run_in_process(*common, "--out", tmp_path / "whole") == 0
-    # first session stops at step 45 (between output times and checkpoints), a second one finishes
-    assert run_in_process(*common, "--out", tmp_path / "split", "--max-steps", 45) == 0
+    whole = json.loads((tmp_path / "whole" / "summary.json").read_text())["steps"]  # 40
+    # first session stops at step 25 (between output times and checkpoints), a second one finishes
+    assert run_in_process(*common, "--out", tmp_path / "split", "--max-steps", 25) == 0
     summary = json.loads((tmp_path / "split" / "summary.json").read_text())
-    assert summary["steps"] == 45
+    assert summary["steps"] == 25 < whole
     assert run_in_process("--resume", tmp_path / "split", "--quiet") == 0
     assert_same_run(tmp_path / "whole", tmp_path / "split")
     summary = json.loads((tmp_path / "split" / "summary.json").read_text())
-    assert summary["status"] == "ok" and summary["sessions"] == 2 and summary["steps"] == 80
+    assert summary["status"] == "ok" and summary["sessions"] == 2 and summary["steps"] == whole
     config = json.loads((tmp_path / "split" / "config.json").read_text())
     assert len(config["resumed"]) == 1 and config["parameters"]["Lz"] == 2.0
 
@@ -136,7 +137,7 @@ def wait_for_rows(path: Path, rows: int, proc, timeout=180):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_writes_checkpoint_and_resume_matches(tmp_path, sig):
-    args = [*COUETTE, "--t-end", "1.0", "--output-interval", "0.01", "--checkpoint-every", "500"]
+    args = [*COUETTE, "--t-end", "2.0", "--output-interval", "0.01", "--checkpoint-every", "500"]
     proc = tisph_run(*args, "--out", tmp_path / "split", cwd=tmp_path, wait=False)
     wait_for_rows(tmp_path / "split" / "diagnostics.csv", 15, proc)
     proc.send_signal(sig)
@@ -144,7 +145,7 @@ def test_signal_writes_checkpoint_and_resume_matches(tmp_path, sig):
     assert proc.returncode == 0, err
     assert f"interrupted by {sig.name}" in err and "--resume" in err
     summary = json.loads((tmp_path / "split" / "summary.json").read_text())
-    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 800
+    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 800  # of 800 to t = 2
     state = checkpoint.load(tmp_path / "split" / checkpoint.NAME)[0]
     assert int(state["steps"]) == summary["steps"]
     if sig == signal.SIGINT:  # the resumed run reproduces the uninterrupted one

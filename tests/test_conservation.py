@@ -13,7 +13,7 @@ viscosity contrast 10), jittered particles with random velocities.
 import numpy as np
 import pytest
 
-from builders import make_solver, two_phase_box
+from builders import UNIT_FACTORS, make_solver, two_phase_box
 from tisph.model import FLUID, Phase, Setup, lattice
 
 
@@ -67,7 +67,8 @@ def cross(a, b):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_pressure_forces_conserve_angular_momentum(ti_cpu, dim):
-    sim = make_solver(cluster(dim), density_error_bound=0.99)  # the ball spreads: low density at its rim
+    # the ball spreads (low density at its rim); 20 steps of the unit factors keep it clear of its images
+    sim = make_solver(cluster(dim), factors=UNIT_FACTORS, density_error_bound=0.99)
     centre = np.full(dim, 0.6)
 
     def torque_and_momentum():

@@ -83,8 +83,8 @@ def test_shear_drop_linear_start_is_the_steady_couette_flow(ti_cpu):
     """shear_drop with initial_flow = linear starts from v_x = G z (G = 1) and, with a drop of the bulk's
     viscosity and density, stays at that profile away from the drop: the walls carry no start-up transient
     (initial_flow = rest starts a Fourier transient that decays over ~Lz^2/(pi^2 nu)). res 5, Lx = 3, Lz = 4,
-    Re = 1, 50 steps (t = 0.15), relative L2 of u_x - z over |z| > 1.5. Measured: rest 0.37 (the start-up
-    transient), linear 3.9e-3 (the drop's disturbance)."""
+    Re = 1, to t = 0.15, relative L2 of u_x - z over |z| > 1.5. Measured: rest 0.37 (the start-up transient),
+    linear 3.9e-3 (the drop's disturbance)."""
     from tisph.model import FLUID
 
     errors = {}
@@ -94,7 +94,7 @@ def test_shear_drop_linear_start_is_the_steady_couette_flow(ti_cpu):
         if start == "linear":
             assert np.array_equal(st.v[fluid, 0], st.x[fluid, 1]) and not st.v[:, 1].any()
         sim = scene_solver(st, values)
-        for _ in range(50):
+        while sim.t < 0.15 - 1e-12:
             sim.step()
         snap = sim.snapshot()
         far = (snap["kind"] == FLUID) & (np.abs(snap["x"][:, 1]) > 1.5)

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from builders import make_solver, periodic_box
+from builders import UNIT_FACTORS, make_solver, periodic_box
 from tisph.interface import InterfaceTerms
 from tisph.model import Phase
 from tisph.run import RunRequest, run
@@ -187,7 +187,7 @@ def test_density_ratio_10_static_drop(tmp_path):
 def test_surface_force_momentum():
     init_taichi("cpu", "f64")
     st = drop_setup(2, 10, centre=(1.37, 1.61))  # off the lattice symmetry: no net force by symmetry
-    sim = make_solver(st)
+    sim = make_solver(st, factors=UNIT_FACTORS)  # the 100 steps its bound was measured with
     mass = sim.mass.to_numpy()[sim.phase.to_numpy()][:, None]
     total = mass * sim.acc.to_numpy()
     sim.set_live(alpha=0.0)

@@ -18,9 +18,9 @@ def laden_drop():
 
 def test_each_factor_scales_its_own_limit_only():
     setup = laden_drop()[0]
-    base = derive(setup)
+    base = derive(setup, **dict.fromkeys(LIMITS, 1.0))
     for limit, factor in zip(("cfl", "viscous", "capillary"), (2.0, 3.0, 1.5)):
-        scaled = derive(setup, **{limit: factor})
+        scaled = derive(setup, **{**dict.fromkeys(LIMITS, 1.0), limit: factor})
         for name, value in scaled.limits(0.3, 1.2).items():
             assert value == pytest.approx(base.limits(0.3, 1.2)[name] * (factor if name == limit else 1.0), rel=1e-14)
     both = derive(setup, 1.5, cfl=2.0, viscous=3.0, capillary=1.5)
@@ -29,7 +29,7 @@ def test_each_factor_scales_its_own_limit_only():
 
 
 def test_surfactant_factor_sets_the_substeps():
-    num = derive(laden_drop()[0])
+    num = derive(laden_drop()[0], surfactant=1.0)
     dt = 10.5 * num.dt_surfactant
     assert num.surfactant_substeps(dt) == 11
     assert derive(laden_drop()[0], surfactant=3.0).surfactant_substeps(dt) == 4  # ceil(10.5 / 3)
@@ -49,10 +49,11 @@ def test_the_scene_parameters_reach_the_numerics():
 @pytest.mark.parametrize("limit", list(STEP_FACTOR_MAX))
 def test_factor_times_dt_factor_is_bounded(limit):
     scene, top = SCENES["shear_drop"], STEP_FACTOR_MAX[limit]
-    scene.resolve({f"{limit}_factor": str(top)})
-    scene.resolve({"dt_factor": "0.5", f"{limit}_factor": str(top)})
-    with pytest.raises(InputError, match=f"'dt_factor' x '{limit}_factor'"):
-        scene.resolve({"dt_factor": "1.5", f"{limit}_factor": str(top)})
+    ones = {f"{other}_factor": "1" for other in LIMITS}
+    scene.resolve({**ones, f"{limit}_factor": str(top)})
+    scene.resolve({**ones, "dt_factor": "0.5", f"{limit}_factor": str(top)})
+    with pytest.raises(InputError, match=f"'dt_factor' x '{limit}_factor' = {1.5 * top:g}: allowed at most {top:g}"):
+        scene.resolve({**ones, "dt_factor": "1.5", f"{limit}_factor": str(top)})
 
 
 def test_bounds_are_where_dt_limits_found_the_limits_stable():
@@ -79,3 +80,15 @@ def test_start_up_line_shows_each_limit_with_its_factor():
     line = describe(prep)
     assert f"CFL {n.dt_cfl0:.3g} x 2.5, viscous {n.dt_viscous:.3g} x 0.5" in line
     assert f"= {n.dt(0.0):.3g} at rest" in line
+
+
+def test_no_factor_lengthens_the_soluble_bounds():
+    """The bulk-diffusion and exchange limits (positivity of C, no overshoot of the equilibrium) are bounds, not
+    rules of thumb: the surfactant factor scales only the surface diffusion, and dt_factor > 1 not them at all
+    (with the exchange limit at 3x the sub-step, the Bi = 500 drop at rest left its equilibrium: test_soluble)."""
+    _, values, setup = scene_setup("soluble_drop", 2, 10, Bi="500", soluble_in="bulk")
+    for dt_factor, surfactant in ((1.0, 4.0), (1.5, 1.0), (0.5, 4.0)):
+        num = derive(setup, dt_factor, surfactant=surfactant)
+        assert num.dt_exchange < num.dt_surface_diffusion  # the exchange is the binding limit here
+        assert num.surfactant_substep() == pytest.approx(min(dt_factor, 1.0) * num.dt_exchange, rel=1e-15)
+    assert derive(setup, 0.5, surfactant=4.0).surfactant_substep() < derive(setup).surfactant_substep()

@@ -265,9 +265,8 @@ def test_limiters_keep_c_and_gamma_non_negative(ti_cpu):
 
     scene, values, setup = build("soluble_drop", {**overrides, "Pe_b": 1.0}, 2, 8)
     num = derive_from(setup, values)
-    interface_only = min(num.dt_bulk_diffusion, 1.0 / setup.surfactant.soluble.relaxation_rate,
-                         0.125 * setup.h**2 * values["Pe_s"])
-    sim = Solver(setup, replace(num, dt_surfactant=interface_only), values["density_error_bound"])
+    interface_only = 1.0 / setup.surfactant.soluble.relaxation_rate  # the exchange limit of the interface alone
+    sim = Solver(setup, replace(num, dt_exchange=interface_only), values["density_error_bound"])
     total0, acted, c_min, g_min = sim.surfactant_total(), False, math.inf, math.inf
     partners = sim.bulk.partners
     for _ in range(10):
@@ -524,7 +523,7 @@ def test_start_up_line_prints_the_sub_steps():
     prep = prepare(RunRequest(scene="soluble_drop", res=10, overrides={"Bi": "500", "soluble_in": "bulk"},
                               out="unused"))
     most = prep.numerics.surfactant_substeps_max
-    assert most > 1 and f"(up to {most} a step)" in describe(prep)
+    assert most > 1 and f"up to {most} a step" in describe(prep)
 
 
 def test_no_exchange_has_no_exchange_limit():

@@ -5,6 +5,7 @@ compile (2D ~10 s, 3D ~35 s on 2 cores with a cold offline cache). Most 2D tests
 surfactant_diffusion drop at res 10 (box 4, 1600 particles, linear isotherm, Marangoni compiled in).
 """
 import dataclasses
+import math
 import types
 
 import numpy as np
@@ -182,14 +183,15 @@ def test_diffusion_decay_rate(ti_cpu):
 
 
 def test_diffusion_in_substeps(ti_cpu):
-    """Pe_s = 0.2 (D_s = 5): the diffusion limit is 10x below the fluid step, so each fluid step runs 10
-    surfactant sub-steps on its geometry. The decay rate k^2 D_s / R^2 = 20 must still come out (t = 0.05,
-    21 fluid steps, 210 sub-steps) and sum m_s stay constant. Measured: 19.937 (-0.31 %), drift 3e-16."""
+    """Pe_s = 0.2 (D_s = 5): the diffusion limit (times its factor) is 7x below the fluid step, so each fluid
+    step runs 7 surfactant sub-steps on its geometry. The decay rate k^2 D_s / R^2 = 20 must still come out
+    (t = 0.05) and sum m_s stay constant. Measured: see the print."""
     scene, values, st = drop_2d({"Pe_s": "0.2"})
     sim = solver(st, values["density_error_bound"])
-    dt = sim.next_dt()
-    assert sim.numerics.surfactant_substeps(dt) == 10
-    assert dt == pytest.approx(sim.numerics.dt_cfl0, rel=1e-12)  # the fluid step no longer pays for diffusion
+    dt, num = sim.next_dt(), sim.numerics
+    assert dt == pytest.approx(min(num.limits(sim.v_max(), sim.alpha_max()).values()), rel=1e-12)  # no diffusion
+    substeps = num.surfactant_substeps(dt)  # in the fluid step
+    assert substeps == math.ceil(dt / (num.surfactant_factor * num.dt_surface_diffusion)) and substeps >= 5
     _, out = record(scene, values, sim, 0.05, every=1)
     print(f"{sim.steps} steps: decay rate {out['decay_rate']:.5g} (exact {out['decay_rate_exact']:g}), rel error "
           f"{out['decay_rate_rel_error']:.2e}, mass drift {out['surfactant_mass_rel_drift']:.1e}")

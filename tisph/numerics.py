@@ -11,9 +11,9 @@
   f_visc 0.125 h^2/nu, f_cap 0.25 sqrt(rho h^3 / (2 pi alpha_max))): each limit has its own safety factor
   (`cfl_factor`, `viscous_factor`, `capillary_factor`; 1 = the quoted coefficients) under the common one.
 - Surfactant sub-steps: the explicit surface-diffusion limit 0.125 h^2 / max(D_s, D_n) (the analogue of the
-  viscous one) bounds only the surfactant update, which runs ceil(dt / (dt_factor f_surf dt_surfactant)) sub-steps
-  per fluid step on that step's geometry. At very low Pe_s it is far below the fluid step (Pe_s = 0.2,
-  Re = 1: 5x below the viscous limit), and a sub-step costs a fraction of a fluid step.
+  viscous one) bounds only the surfactant update, which runs ceil(dt / (dt_factor f_surf dt_s)) sub-steps per
+  fluid step on that step's geometry (f_surf = `surfactant_factor`). At very low Pe_s it is far below the
+  fluid step (Pe_s = 0.2, Re = 1: 5x below the viscous limit), and a sub-step costs a fraction of a fluid step.
 - Soluble surfactant (soluble.py) adds two limits to the sub-steps: bulk diffusion, half the positivity limit
   of its pair form, dt 2 D_b sum_j V_j |F_ij| <= 1, on the lattice (Kernel.lattice_pair_sum), so C stays >= 0
   for local volume sums up to twice the lattice's; and the exchange (SXT), 1 / (k_a C_eq + k_d + k_a (Gamma_inf
@@ -21,7 +21,8 @@
   terms are the interface's rate with the bulk held fixed; the last is the rate of a carrier next to the
   interface, which holds about dx C per unit area, not h_a C: L = max_j sum_i A_i W_ij / S_i on the lattice
   (soluble.lattice_carrier_sum, 1.10/dx in 2D and 1.24/dx in 3D for the quintic at h = dx): the limit is 8x
-  (R/dx = 10) to 16x (R/dx = 20) below the interface's alone at the defaults and h_a = R.
+  (R/dx = 10) to 16x (R/dx = 20) below the interface's alone at the defaults and h_a = R. These two are
+  derived bounds, so no safety factor above 1 lengthens them (Numerics.surfactant_substep).
   `surfactant_substeps_max` (saved with the derived numerics) is the sub-step count of the largest fluid step.
 """
 from __future__ import annotations
@@ -48,7 +49,7 @@ class Numerics:
     dt_cfl0: float  # CFL limit at rest (|v| = 0)
     dt_viscous: float
     dt_surface_tension: float
-    dt_surfactant: float  # the smallest of the surfactant limits: surface diffusion, bulk diffusion, exchange
+    dt_surface_diffusion: float
     dt_bulk_diffusion: float
     dt_exchange: float
     dt_factor: float
@@ -74,9 +75,23 @@ class Numerics:
         """The adaptive time step: dt_factor times the smallest limit."""
         return self.dt_factor * min(self.limits(v_max, alpha_max).values())
 
+    @property
+    def dt_surfactant(self) -> float:
+        """The smallest of the surfactant limits (surface diffusion, bulk diffusion, exchange), no factor."""
+        return min(self.dt_surface_diffusion, self.dt_bulk_diffusion, self.dt_exchange)
+
+    def surfactant_substep(self) -> float:
+        """The longest surfactant sub-step (DT): the surface-diffusion limit times dt_factor and its own factor;
+        the bulk-diffusion and exchange limits are derived bounds (positivity of C, no overshoot of the Langmuir
+        equilibrium: SB, SXT), not rules of thumb, so no factor lengthens them: dt_factor only where it is
+        below 1."""
+        bound = min(self.dt_factor, 1.0)
+        return min(self.dt_factor * self.surfactant_factor * self.dt_surface_diffusion,
+                   bound * self.dt_bulk_diffusion, bound * self.dt_exchange)
+
     def surfactant_substeps(self, dt: float) -> int:
-        """Surfactant sub-steps for a fluid step dt: each within the explicit diffusion limit."""
-        limit = self.dt_factor * self.surfactant_factor * self.dt_surfactant
+        """Surfactant sub-steps for a fluid step dt: each within surfactant_substep()."""
+        limit = self.surfactant_substep()
         return 1 if limit == math.inf else max(1, math.ceil(dt / limit * (1.0 - 1e-12)))
 
     @property
@@ -86,7 +101,8 @@ class Numerics:
         return self.surfactant_substeps(self.dt(0.0))
 
     def as_dict(self) -> dict:
-        return asdict(self) | {"surfactant_substeps_max": self.surfactant_substeps_max}
+        return asdict(self) | {"dt_surfactant": self.dt_surfactant, "surfactant_substep": self.surfactant_substep(),
+                           "surfactant_substeps_max": self.surfactant_substeps_max}
 
 
 def surface_tension_dt(num: Numerics, alpha_max: float) -> float:
@@ -121,7 +137,7 @@ def soluble_dts(setup: Setup, h: float) -> tuple[float, float]:
 # Each time-step limit's own safety factor (DT, the scene parameter `<limit>_factor`): its default, and the
 # largest factor benchmarks/dt_limits.py finds stable and accurate (benchmarks/results/dt_limits.json), which
 # the factor times dt_factor may not exceed (scenes/base.py check_step_factors).
-STEP_FACTOR_DEFAULT = {"cfl": 1.0, "viscous": 1.0, "capillary": 1.0, "surfactant": 1.0}
+STEP_FACTOR_DEFAULT = {"cfl": 3.0, "viscous": 2.0, "capillary": 1.5, "surfactant": 3.0}  # benchmarks/step_front.py
 STEP_FACTOR_MAX = {"cfl": 8.0, "viscous": 3.0, "capillary": 2.0, "surfactant": 4.0}
 LIMITS = tuple(STEP_FACTOR_MAX)
 DENSITY_VARIATION = 0.01  # the default admissible density variation delta of the sound speed (C)
@@ -155,7 +171,7 @@ def derive(setup: Setup, dt_factor: float = 1.0, density_variation: float = DENS
         h=h, dx=setup.dx, support=SUPPORT_FACTOR[setup.kernel] * h, sound_speed=sound, p0=p0, b=rest - p0,
         rest_pressure=rest,
         dt_cfl0=0.25 * h / max(sound), dt_viscous=0.125 * h**2 / nu_max if nu_max > 0 else math.inf,
-        dt_surface_tension=math.inf, dt_surfactant=min(surfactant_dt(setup, h), dt_bulk, dt_exchange),
+        dt_surface_tension=math.inf, dt_surface_diffusion=surfactant_dt(setup, h),
         dt_bulk_diffusion=dt_bulk, dt_exchange=dt_exchange, dt_factor=dt_factor,
         density_variation=delta, rho_min=rho_min, **{f"{k}_factor": float(v) for k, v in limit_factors.items()},
     )

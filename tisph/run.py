@@ -191,8 +191,8 @@ def describe(prep: Prepared) -> str:
             f"dt = {n.dt_factor:g} x min(CFL {n.dt_cfl0:.3g} x {n.cfl_factor:g}, viscous {n.dt_viscous:.3g} x "
             f"{n.viscous_factor:g}, surface tension {n.dt_surface_tension:.3g} x {n.capillary_factor:g}) = "
             f"{n.dt(0.0):.3g} at rest"
-            + (f", surfactant sub-step {n.dt_surfactant:.3g} x {n.surfactant_factor:g} (up to "
-               f"{n.surfactant_substeps_max} a step)"
+            + (f", surfactant sub-step {n.surfactant_substep():.3g} (surface diffusion "
+               f"{n.dt_surface_diffusion:.3g} x {n.surfactant_factor:g}; up to {n.surfactant_substeps_max} a step)"
                if n.dt_surfactant < float("inf") else "")
             + ("; soluble: " + ", ".join(f"{k} {v:.4g}" for k, v in soluble.items())
                + f", bulk diffusion dt {n.dt_bulk_diffusion:.3g}, exchange dt {n.dt_exchange:.3g}"
