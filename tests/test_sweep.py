@@ -513,3 +513,13 @@ def test_dask_sweep_survives_a_killed_worker(tmp_path):
         with open(out / "cases" / name / "diagnostics.csv") as f:
             t = [float(r["t"]) for r in csv.DictReader(f)]
         assert t == sorted(set(t)) and t[-1] >= 0.2 - 1e-9
+
+
+@pytest.mark.parametrize("spec", sorted(p.name for p in (ROOT / "sweeps").glob("*.toml")))
+def test_every_committed_spec_is_accepted(spec, tmp_path):
+    """Each spec in sweeps/ passes the sweep's checks with today's parameters and their bounds (a default that
+    moves, like the time-step factors, must not turn a committed spec into bad input), on the CPU."""
+    from tisph import sweep_spec
+
+    sweep = sweep_spec.load(ROOT / "sweeps" / spec, tmp_path, {"arch": "cpu"})
+    assert len(sweep.cases) >= 2
