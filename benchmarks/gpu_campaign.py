@@ -100,7 +100,7 @@ GROUPS = (Group("fig2", ("fig2-clean", "fig2-surfactant"), (20, 18, 16, 15, 14, 
           Group("fig7", ("fig7-tipstreaming",), (14, 13, 12, 11, 10, 9, 8), 10))
 TINY_GROUPS = (Group("fig2", ("fig2-clean", "fig2-surfactant"), (4,), 4),
                Group("fig7", ("fig7-tipstreaming",), (3,), 3))
-TINY_T_END = 0.05
+TINY_T_END = 0.15  # enough steps at the default time step for a table (its block error needs 10 rows)
 
 # what is assumed until measured (every use is flagged ASSUMED in the plan)
 ASSUMED_RATE = {"cuda": {"f32": 50e6, "f64": 25e6}}  # the GPU targets, fluid particle-steps/s
@@ -762,7 +762,7 @@ def write_markdown(record: dict, out: Path):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--arch", default="cuda", choices=sorted(BACKENDS))
-    ap.add_argument("--tiny", action="store_true", help="dry run: ~5 000 particles, cases at R/dx 3-4 to t = 0.05")
+    ap.add_argument("--tiny", action="store_true", help="dry run: ~5 000 particles, cases at R/dx 3-4 to t = 0.15")
     ap.add_argument("--plan", action="store_true", help="print the plan with estimates and exit")
     ap.add_argument("--budget-s", type=float, default=540.0, help="wall-time budget of the whole campaign")
     ap.add_argument("--out", default=None, help="results folder (default benchmarks/results/gpu; --tiny: "

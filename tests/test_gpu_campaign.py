@@ -48,7 +48,7 @@ def test_dry_run_records_every_stage(dry_run):
     assert [r["case"] for r in record["cases"]] == list(CASES)
     for r in record["cases"]:
         assert r["status"] == "ok" and r["backend"] == "x64" and r["particle_steps_per_s"] > 0
-        assert r["t_reached"] >= 0.05 - 1e-9 and "D_mean" in r["table"] and r["diagnostics"]["t"]
+        assert r["t_reached"] >= 0.15 - 1e-9 and "D_mean" in r["table"] and r["diagnostics"]["t"]
     assert set(record["backends"]) == {"x64"}
     assert "initial" in record["plans"] and len(record["plans"]) == 1 + len(CASES)  # re-planned before each case
 
