@@ -19,7 +19,7 @@ the scaled limit set):
 A run fails when the solver stops it (NaN, speed above the sound speed, density error past 10 %, Gamma < 0)
 or when its error exceeds 10x the f = 1 error (an instability that the checks did not catch).
 Writes benchmarks/results/dt_limits.json (with the commit) and .png. The largest factor that passes is each
-limit's upper bound, STEP_FACTOR_MAX in tisph/numerics.py (tests/test_numerics.py checks the two agree).
+limit's upper bound, STEP_FACTOR_MAX in tisph/model/numerics.py (tests/test_numerics.py checks the two agree).
 
     python benchmarks/dt_limits.py [--factors 1,1.5,2,3,4,6,8] [--limits cfl,viscous,capillary,surfactant]
 """
@@ -33,14 +33,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from plotting import figure, finish  # noqa: E402
-from tisph.numerics import Numerics, derive_from  # noqa: E402
+from tisph.model.numerics import Numerics, derive_from  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def scaled(base: Numerics, limit: str, factor: float) -> Numerics:
     """The derived numerics with one limit's own safety factor (`<limit>_factor`, DT) set to factor, also beyond
-    the range the scene parameter allows (tisph.numerics.STEP_FACTOR_MAX, which this benchmark sets)."""
+    the range the scene parameter allows (tisph.model.numerics.STEP_FACTOR_MAX, which this benchmark sets)."""
     return dataclasses.replace(base, **{f"{limit}_factor": factor})
 
 
@@ -54,7 +54,7 @@ CASES = {  # limit: (scene, dim, res, overrides, t_end)
 
 def run(limit, factor):
     from tisph.scenes import SCENES
-    from tisph.solver import NumericalFailure, Solver, init_taichi
+    from tisph.sph.solver import NumericalFailure, Solver, init_taichi
 
     init_taichi("cpu", "f64")
     scene_name, dim, res, overrides, t_end = CASES[limit]
@@ -92,7 +92,7 @@ def main():
     ap.add_argument("--limits", default=",".join(CASES))
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     args = ap.parse_args()
-    from tisph.validate import provenance
+    from tisph.studies.jobs import provenance
 
     results = {}
     for limit in args.limits.split(","):

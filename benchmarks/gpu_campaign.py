@@ -6,7 +6,7 @@ Stages, in order of value, planned to fit --budget-s (default 540 s of wall time
      res = round((N / 64)^(1/3)) for N = 0.25 M, 1 M, 4 M fluid particles (R/dx 16, 25, 40), f32 and f64;
      one child process per configuration running throughput.py's build_solver / bare_density / measure
      (interleaved rounds of full steps and bare density passes): particle-steps/s, ms/step and the step's cost
-     in bare density passes, with the backend tisph.solver.init_taichi returned;
+     in bare density passes, with the backend tisph.sph.solver.init_taichi returned;
   2. fig2-clean and fig2-surfactant, 3D half box, T = 10, at one R/dx for both, the highest that fits (ideally
      >= 15), each `python -m tisph run --preset P --dim 3 --res R --set half_y=true --t-end 10 --arch A
      --no-render` in a subprocess, tabulated with paper_cases' load_run / tabulate (means over the last third);
@@ -14,7 +14,7 @@ Stages, in order of value, planned to fit --budget-s (default 540 s of wall time
   4. with --map SPEC (e.g. sweeps/fig8-3d.toml, the paper's Fig. 8 in 3D at R/dx 8): that sweep's cases, with
      the time left, as `python -m tisph sweep SPEC --out WORK/map` (its own session; SIGINT to the group at the
      timeout, so the running case checkpoints), then `--map-only` for the table and map.png of what finished
-     (each case's regime, tisph/regime.py). For a map-only campaign: --sizes 0 --cases "" --map SPEC.
+     (each case's regime, tisph/analysis/regime.py). For a map-only campaign: --sizes 0 --cases "" --map SPEC.
 The estimate of a job: particles x steps x (seconds per particle-step) + compile + start-up + output rows.
 Particles: Scene.estimate_particles (else the box lattice plus wall layers); steps: t_end / dt, dt from the
 limits of numerics.derive on a res-4 build, each limit recomputed at the target h (CFL ~ h, viscous ~ h^2,
@@ -65,7 +65,6 @@ import math
 import os
 import platform
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -75,6 +74,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path[:0] = [str(ROOT), str(HERE)]
+
+from tisph.studies.jobs import wait  # noqa: E402
 
 BACKENDS = {"cuda": "cuda", "cpu": "x64", "vulkan": "vulkan", "metal": "metal"}
 DIM = 3
@@ -115,8 +116,8 @@ ROWS = 50  # diagnostics rows of a case (--output-interval t_end / ROWS; a row c
 # ---- particles and steps ------------------------------------------------------------------------------
 def resolve(preset: str | None, extra: dict | None = None):
     """(scene, values, t_end) of a preset (or the throughput box) in the half box."""
-    from tisph.presets import apply_preset
     from tisph.scenes import SCENES
+    from tisph.scenes.presets import apply_preset
 
     if preset is None:
         return SCENES[SCENE], SCENES[SCENE].resolve(dict(BOX)), None
@@ -145,7 +146,7 @@ def res_for(n_fluid: float) -> int:
 def time_steps(scene, values: dict, res: int, t_end: float) -> dict:
     """Steps to t_end at res: numerics.derive on a SMALL_RES build with its spacing set to the target's (the
     numerics depend on the particles only through dx, so every limit is derived at the target h)."""
-    from tisph.numerics import derive_from
+    from tisph.model.numerics import derive_from
 
     setup = scene.build(values, DIM, SMALL_RES)
     setup = replace(setup, dx=1.0 / res)
@@ -338,7 +339,7 @@ def estimate_job(stage, name, scene, values, res, precision, t_end, model: CostM
 def map_jobs(spec: Path, work: Path, model: CostModel) -> list[Job]:
     """Stage 4: a Job per case of the sweep spec (a 3D map of the drop in shear), estimated like the cases."""
     from tisph.scenes import SCENES
-    from tisph.sweep_spec import load
+    from tisph.studies.sweep_spec import load
 
     jobs = []
     for case in load(spec, work / "map").cases:
@@ -443,13 +444,13 @@ def model_lines(model: CostModel) -> str:
 def worker(cfg: dict, arch: str, quick: bool):
     """One throughput configuration in this process (throughput.py's measure on the half box)."""
     import throughput as tp
-    import tisph.solver as solver
+    import tisph.sph.solver as solver
 
     tp.TERMS[TERMS_KEY] = (SCENE, dict(BOX))
     seen = {}
     init = solver.init_taichi
 
-    def spy(*a, **k):  # build_solver imports init_taichi from tisph.solver when it runs: this one
+    def spy(*a, **k):  # build_solver imports init_taichi from tisph.sph.solver when it runs: this one
         seen["backend"] = init(*a, **k)
         return seen["backend"]
 
@@ -464,23 +465,6 @@ def worker(cfg: dict, arch: str, quick: bool):
 
 def child_env() -> dict:
     return dict(os.environ, TI_SKIP_VERSION_CHECK="ON", PYTHONUNBUFFERED="1")
-
-
-def wait(proc, timeout: float, grace: float, group: bool = False) -> tuple[int, bool]:
-    """(exit code, timed out): SIGTERM at the timeout (group: SIGINT to the process group, as Ctrl-C sends it,
-    for a sweep started in its own session), SIGKILL `grace` seconds later."""
-    try:
-        return proc.wait(timeout=max(timeout, 1.0)), False
-    except subprocess.TimeoutExpired:
-        if group:
-            os.killpg(proc.pid, signal.SIGINT)
-        else:
-            proc.send_signal(signal.SIGTERM)
-        try:
-            return proc.wait(timeout=grace), True
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL) if group else proc.kill()
-            return proc.wait(), True
 
 
 def run_throughput(job: Job, args, timeout: float) -> dict:
@@ -531,7 +515,7 @@ def case_report(out: Path, job: Job) -> dict:
 
     report = {}
     if (out / "diagnostics.csv").exists():
-        from tisph.render import read_diagnostics
+        from tisph.io.results import read_diagnostics
 
         col = read_diagnostics(out / "diagnostics.csv")
         keep = ("t", "D", "angle_deg", "gamma_max", "gamma_max_smooth", "surfactant_mass", "n_fragments")
@@ -708,9 +692,9 @@ def final_states(rows: list, path: Path):
     """x-z slices (|y| < dx, the half box mirrored) of each case's last good state, one above the other."""
     import numpy as np
 
-    from tisph import checkpoint
-    from tisph.render import FramePainter, frame_text, write_png
-    from tisph.render3d import full_snapshot
+    from tisph.io import checkpoint
+    from tisph.output.render import FramePainter, frame_text, write_png
+    from tisph.output.render3d import full_snapshot
 
     panels = []
     for r in rows:

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.plotting import figure, finish  # noqa: E402
-from tisph.validate import provenance  # noqa: E402
+from tisph.studies.jobs import provenance  # noqa: E402
 
 CASE = ["--preset", "fig2-surfactant", "--t-end", "1000", "--quiet", "--no-render"]
 TARGET_FPS, TARGET_RATE, TARGET_RES = 30.0, 0.5, 10
@@ -50,8 +50,8 @@ def step_costs(res: float, steps: int) -> dict:
     """ms per step of the staged and the fused solver on the same case (10 warm-up steps each, then `steps`)."""
     import time
 
-    from tisph.run import RunRequest, prepare
-    from tisph.solver import Solver, init_taichi
+    from tisph.app.run import RunRequest, prepare
+    from tisph.sph.solver import Solver, init_taichi
 
     prep = prepare(RunRequest(preset="fig2-surfactant", res=res, out="unused"))
     costs = {}

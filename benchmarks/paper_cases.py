@@ -43,8 +43,8 @@ def run_case(preset, dim, res, t_end, extra, work) -> Path:
 
 def label(config: dict) -> str:
     """The preset's name, followed by the parameters in which the run differs from that preset."""
-    from tisph.presets import PRESETS
     from tisph.scenes import SCENES
+    from tisph.scenes.presets import PRESETS
 
     name = config.get("preset")
     if name not in PRESETS:
@@ -60,7 +60,7 @@ def load_run(out: Path) -> dict:
     if not (out / "summary.json").exists():
         err = (out / "stderr.txt").read_text() if (out / "stderr.txt").exists() else "no summary.json"
         return {"case": out.name, "status": "no summary", "stderr": err}
-    from tisph.render import read_diagnostics
+    from tisph.io.results import read_diagnostics
 
     config = json.loads((out / "config.json").read_text())
     columns = read_diagnostics(out / "diagnostics.csv")
@@ -70,8 +70,8 @@ def load_run(out: Path) -> dict:
 
 
 def block_error(values, blocks=BLOCKS) -> float:
-    """Standard error of a time mean (tisph.diagnostics.block_standard_error over BLOCKS blocks)."""
-    from tisph.diagnostics import block_standard_error
+    """Standard error of a time mean (tisph.analysis.diagnostics.block_standard_error over BLOCKS blocks)."""
+    from tisph.analysis.diagnostics import block_standard_error
 
     return block_standard_error(values, blocks)
 
@@ -204,7 +204,7 @@ def main():
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stem = out / (args.name or f"paper_cases-{dim}d-res{res}")
-    from tisph.validate import provenance
+    from tisph.studies.jobs import provenance
 
     record = {**provenance("python benchmarks/paper_cases.py"), "rows": rows}
     stem.with_suffix(".json").write_text(json.dumps(record, indent=2) + "\n")

@@ -4,7 +4,7 @@ interface values, render.gamma_limits, so band-edge spikes do not squeeze the su
 drop's particles cut open at the centre plane, and the x-z slice through the drop centre with velocity arrows
 (Fig. 6), at the chosen times, for one run or several (stacked in one picture).
 
-For each time the nearest VTK frame is drawn by the 3D frame painter (tisph/render3d.py; one painter for the
+For each time the nearest VTK frame is drawn by the 3D frame painter (tisph/output/render3d.py; one painter for the
 whole series, so the views share their scale) and the frames are stacked into one PNG; a JSON next to it
 records the commit, the command, the run folder and, per picture, the frame's time and the diagnostics row
 nearest to it (D, fragments, gamma_max_smooth).
@@ -22,10 +22,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from tisph import render, render3d  # noqa: E402
-from tisph.render import read_diagnostics  # noqa: E402
-from tisph.validate import provenance  # noqa: E402
-from tisph.vtk import RENAMED, read_pvd  # noqa: E402
+from tisph.io.results import read_diagnostics  # noqa: E402
+from tisph.io.vtk import RENAMED, read_pvd  # noqa: E402
+from tisph.output import render, render3d  # noqa: E402
+from tisph.studies.jobs import provenance  # noqa: E402
 
 FROM_VTK = {v: k for k, v in RENAMED.items()}
 

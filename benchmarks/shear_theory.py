@@ -9,10 +9,10 @@ Steady D: the mean over the window (the last 40 % of the run), with a block stan
 drift = (mean of the window's second half) - (mean of its first half); a row is "steady" when the two halves
 agree within 2 % of D.
 
-Theory (tisph/theory.py; docs/equations.md, P13 and SH):
+Theory (tisph/analysis/theory.py; docs/equations.md, P13 and SH):
   3D unbounded, first order (Taylor 1934): D_T = Ca (19 lambda + 16) / (16 lambda + 16);
   3D between two walls, drop midway, first wall reflection (Shapira & Haber 1990): D = D_T [1 + C_s K (R/H)^3],
-  K = (1 + 2.5 lambda)/(1 + lambda), C_s = 5.6996, H the wall gap Lz (tisph.theory.wall_strain_coefficient
+  K = (1 + 2.5 lambda)/(1 + lambda), C_s = 5.6996, H the wall gap Lz (tisph.analysis.theory.wall_strain_coefficient
   recomputes C_s from the reflection and shows it belongs to the full gap);
   2D unbounded, first order: D = Ca for every lambda.
 Fits: at each (Re, Ca) the 2D confinement law D(Lz) = D_inf [1 + c (R/Lz)^2] through the wall distances
@@ -36,8 +36,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from paper_cases import block_error  # noqa: E402
 from plotting import figure, finish  # noqa: E402
-from tisph.theory import confined_deformation, taylor_deformation  # noqa: E402
-from tisph.validate import provenance  # noqa: E402
+from tisph.analysis.theory import confined_deformation, taylor_deformation  # noqa: E402
+from tisph.studies.jobs import provenance  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -90,7 +90,7 @@ def run_case(case, work: Path, rerun_unfinished=False):
 
 def steady(out: Path, window=None):
     """The window mean of D, its block standard error and the drift across the window."""
-    from tisph.render import read_diagnostics
+    from tisph.io.results import read_diagnostics
 
     summary = json.loads((out / "summary.json").read_text())
     config = json.loads((out / "config.json").read_text())

@@ -29,9 +29,9 @@ STEPS = 50
 
 
 def run_case(name, path):
-    from tisph.numerics import derive_from
+    from tisph.model.numerics import derive_from
     from tisph.scenes import SCENES
-    from tisph.solver import Solver, init_taichi
+    from tisph.sph.solver import Solver, init_taichi
 
     scene_name, dim, res, precision, overrides = CASES[name]
     init_taichi("cpu", precision)

@@ -25,9 +25,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from tisph import checkpoint, render, render3d  # noqa: E402
-from tisph.render import read_diagnostics  # noqa: E402
-from tisph.validate import provenance  # noqa: E402
+from tisph.io import checkpoint  # noqa: E402
+from tisph.io.results import read_diagnostics  # noqa: E402
+from tisph.output import render, render3d  # noqa: E402
+from tisph.studies.jobs import provenance  # noqa: E402
 
 
 def measure(case_dir: Path) -> dict:

@@ -80,10 +80,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tisph import checkpoint  # noqa: E402
-from tisph.model import FLUID  # noqa: E402
+from tisph.io import checkpoint  # noqa: E402
+from tisph.model.setup import FLUID  # noqa: E402
 from tisph.scenes import SCENES  # noqa: E402
-from tisph.validate import provenance  # noqa: E402
+from tisph.studies.jobs import provenance  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 SWEEPS = ROOT / "sweeps"

@@ -31,8 +31,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from plotting import figure, finish  # noqa: E402
-from tisph.render import read_diagnostics  # noqa: E402
-from tisph.validate import provenance, tisph_process  # noqa: E402
+from tisph.io.results import read_diagnostics  # noqa: E402
+from tisph.studies.jobs import provenance, tisph_process  # noqa: E402
 
 CASES = {  # name: (preset, dim, res, --set, t_end, window)
     "shear-3d-clean": ("fig2-clean", 3, 5, {"half_y": "true"}, 5.0, (3.0, 5.0)),
@@ -65,7 +65,7 @@ VARIANTS = {  # label: (--set over REFERENCE, extra options); "defaults" sets no
     "wendland_c2-h1.5": ({**REFERENCE, "kernel": "wendland_c2", "h_factor": 1.5}, ()),
     "wendland_c4-h2": ({**REFERENCE, "kernel": "wendland_c4", "h_factor": 2.0}, ()),
 }
-NEW_DEFAULTS = "cfl3-visc2-cap1.5-surf3"  # tisph/numerics.py STEP_FACTOR_DEFAULT, chosen from this front
+NEW_DEFAULTS = "cfl3-visc2-cap1.5-surf3"  # tisph/model/numerics.py STEP_FACTOR_DEFAULT, chosen from this front
 PLAN = {  # the variants each case runs by default: the whole front on the cheapest case, then the candidates
     "shear-3d-clean": ["reference", "cfl2", "cfl3", "cfl3-cap1.5", "cfl3-visc3-cap1.5-surf3", "delta2", "delta3",
                        "f32", "wendland_c2-h1.5"],

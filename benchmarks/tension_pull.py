@@ -36,10 +36,10 @@ def ellipse_perimeter(a, b):  # Ramanujan's second approximation (relative error
 
 
 def measure(dim, res, a):
-    from tisph.model import FLUID
-    from tisph.numerics import derive
+    from tisph.model.numerics import derive
+    from tisph.model.setup import FLUID
     from tisph.scenes import SCENES
-    from tisph.solver import Solver, init_taichi
+    from tisph.sph.solver import Solver, init_taichi
 
     init_taichi("cpu", "f64")
     scene = SCENES["static_drop"]
@@ -69,7 +69,7 @@ def main():
     ap.add_argument("--dim", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     args = ap.parse_args()
-    from tisph.validate import provenance
+    from tisph.studies.jobs import provenance
 
     rows = []
     for a in (float(v) for v in args.a.split(",")):

@@ -85,7 +85,7 @@ def plain_periodic_setup(res, dim=3, h_factor=1.0, kernel="quintic"):
     but for a small Taylor-Green-like velocity field (U = 0.1), so no pair is trivially zero."""
     import numpy as np
 
-    from tisph.model import FLUID, Phase, Setup, lattice
+    from tisph.model.setup import FLUID, Phase, Setup, lattice
 
     lengths = np.array([8.0, 4.0, 4.0][:dim])
     lo, hi = -lengths / 2, lengths / 2
@@ -101,9 +101,9 @@ def plain_periodic_setup(res, dim=3, h_factor=1.0, kernel="quintic"):
 
 
 def build_solver(cfg, arch, profiler=False):
-    from tisph.numerics import derive, derive_from
+    from tisph.model.numerics import derive, derive_from
     from tisph.scenes import SCENES
-    from tisph.solver import Solver, init_taichi
+    from tisph.sph.solver import Solver, init_taichi
 
     init_taichi(arch, cfg["precision"], **({"kernel_profiler": True} if profiler else {}))
     scene_name, overrides = TERMS[cfg["terms"]]
@@ -122,7 +122,7 @@ def bare_density(sim):
     """A minimal density kernel over the solver's sorted cell grid (see the module docstring)."""
     import taichi as ti
 
-    from tisph.neighbors import CELLS_PER_SUPPORT
+    from tisph.model.grid import CELLS_PER_SUPPORT
 
     g, kern = sim.grid, sim.kernel
     dim, n = sim.dim, sim.n
@@ -506,7 +506,7 @@ def main(argv=None):
     load_start = os.getloadavg()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    from tisph.validate import git_commit
+    from tisph.studies.jobs import git_commit
 
     record = {"benchmark": "throughput", "quick": args.quick, "arch": args.arch, "commit": git_commit(), "main": []}
 

@@ -1,6 +1,6 @@
 """Accuracy against resolution and against run time: convergence series and the time-against-error front.
 
-Every point is a row of the validation table (tisph/validate.py, the full rows) run at another resolution or
+Every point is a row of the validation table (tisph/studies/validate.py, the full rows) run at another resolution or
 with other numerics, one process per run, one thread each, --jobs at a time:
   convergence  each row over R/dx: static drop 2D (10, 15, 20, 30) and 3D (6, 10), oscillating drop (10, 20),
                surface diffusion on the circle (10, 15, 20, 30) and the sphere (6, 10); the observed order p is
@@ -64,7 +64,7 @@ PYSPH_WINDOW = (5.0, 10.0)  # capillary times, as the static-drop-2d row
 
 
 def full_rows():
-    from tisph.validate import rows
+    from tisph.studies.validate import rows
 
     return {c.name: c for c in rows(quick=False)}
 
@@ -100,7 +100,7 @@ BLOCKS = 8  # the window mean's standard error from BLOCKS block means (the seri
 def window_stats(dp, exact) -> dict:
     """Fluctuation (std / exact) of a Laplace-jump series over the window, and the standard error of its mean
     relative to exact, from BLOCKS consecutive block means (a mean error below about twice this is noise)."""
-    from tisph.diagnostics import block_standard_error
+    from tisph.analysis.diagnostics import block_standard_error
 
     dp = np.asarray(dp, float)
     return {"fluctuation": float(dp.std() / exact), "error_se": block_standard_error(dp, BLOCKS) / exact}
@@ -218,7 +218,8 @@ def main():
                          "`python -m tisph validate --out runs/validate-full` leaves its rows)")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     args = ap.parse_args()
-    from tisph.validate import provenance, run_case
+    from tisph.studies.jobs import provenance
+    from tisph.studies.validate import run_case
 
     parts, skipped = runnable_parts(args.parts.split(","), args.pysph_python)
     for line in skipped:
@@ -246,7 +247,7 @@ def main():
     for r in rows:  # tisph's static drop: the same statistics over its window (the second half, t in [5, 10])
         csv_path = work / r["case"] / "diagnostics.csv"
         if "error" in r and "fluctuation" not in r and r.get("scene") == "static_drop" and csv_path.exists():
-            from tisph.render import read_diagnostics
+            from tisph.io.results import read_diagnostics
 
             col = read_diagnostics(csv_path)
             late = col["t"] >= col["t"][-1] / 2  # the scene's own window (StaticDrop.metrics)

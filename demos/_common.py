@@ -2,7 +2,7 @@
 
 Every demo takes --out (default renders/<demo name>/), --arch, --quiet and the run-size options it needs
 (--res, --t-end, --frames, --max-steps, --set), is headless (matplotlib Agg, no window) and shows a progress
-bar (the runner's, or tisph.progress.time_bar for the Simulation API). Imported as `_common` by the scripts in
+bar (the runner's, or tisph.app.progress.time_bar for the Simulation API). Imported as `_common` by the scripts in
 this folder (python puts the script's folder first on sys.path).
 """
 from __future__ import annotations
@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tisph.movie import open_mp4
-from tisph.params import InputError, parse_assignments, parse_res
-from tisph.render import read_diagnostics
-from tisph.run import EXIT_INPUT, RunRequest, run
+from tisph.app.run import EXIT_INPUT, RunRequest, run
+from tisph.io.results import read_diagnostics
+from tisph.model.params import InputError, parse_assignments, parse_res
+from tisph.output.movie import open_mp4
 
 
 def _res(text: str):

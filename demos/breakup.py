@@ -22,7 +22,7 @@ of drop particles closer than 1.5 dx). Coarse (res 8, t = 14) so it runs in abou
 two CPU cores.
 
 Writes to renders/breakup/: frames/*.png, movie.mp4, fragments.png (n_fragments(t), largest fragment's
-volume fraction, D(t)), diagnostics.csv, config.json, summary.json, final.png. Built on tisph.run.RunRequest / run.
+volume fraction, D(t)), diagnostics.csv, config.json, summary.json, final.png. Built on tisph.app.run.RunRequest / run.
 """
 from __future__ import annotations
 

@@ -18,7 +18,7 @@ shortened (t = 6 instead of 15) so it runs in well under two minutes on two CPU 
 
 Writes to renders/clean_vs_surfactant/: movie.mp4 (the two runs side by side, clean left), deformation.png
 (D(t) and the inclination of both, Gamma_max(t) of the surfactant run), and clean/ and surfactant/ with each
-run's frames, diagnostics.csv, summary.json and final.png. Built on tisph.run.RunRequest / run.
+run's frames, diagnostics.csv, summary.json and final.png. Built on tisph.app.run.RunRequest / run.
 """
 from __future__ import annotations
 

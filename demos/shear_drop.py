@@ -18,7 +18,7 @@ clean drop.
 Writes to renders/shear_drop/: frames/*.png, movie.mp4 (and movie.gif with --gif), diagnostics.csv and
 diagnostics.png (D(t) with its theory line and the kernel-averaged Gamma_max(t) with the level 1/beta when the
 scene reports them, else kinetic energy and maximum speed), config.json, summary.json and final.png. Built on
-the public API: tisph.run.RunRequest and tisph.run.run.
+the public API: tisph.app.run.RunRequest and tisph.app.run.run.
 """
 from __future__ import annotations
 
@@ -26,8 +26,8 @@ import sys
 from pathlib import Path
 
 import _common
-from tisph.render import plot_diagnostics
-from tisph.run import EXIT_OK, RunRequest, run
+from tisph.app.run import EXIT_OK, RunRequest, run
+from tisph.output.plots import plot_diagnostics
 
 # Small enough to finish in about a minute on two CPU cores, compilation included.
 DEFAULTS = {"dim": 2, "res": 10, "t_end": 4.0, "frames": 40, "out": "renders/shear_drop"}

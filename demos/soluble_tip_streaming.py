@@ -20,7 +20,7 @@ The full comparison (18R box, t = 12, Bi = 0, 0.1, 1, 10): python benchmarks/sol
 
 Writes to renders/soluble_tip_streaming/: movie.mp4 (the two runs side by side), surfactant.png (tip Gamma,
 alpha_min, D and the interface mean Gamma against t), and bi0/ and bi10/ with each run's frames,
-diagnostics.csv, summary.json and final.png. Built on tisph.run.RunRequest / run.
+diagnostics.csv, summary.json and final.png. Built on tisph.app.run.RunRequest / run.
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 import _common
-from tisph.presets import PRESETS
+from tisph.scenes.presets import PRESETS
 
 PRESET = "fig7-soluble"
 SHORTER = {"Lx": "8"}  # over the preset's values (the 18R box)

@@ -21,7 +21,7 @@ be Fig. 7's box and time (not tried here).
 
 Writes to renders/tip_streaming/: frames/*.png and movie.mp4 (interface particles coloured by Gamma),
 surfactant.png (Gamma_max(t), alpha_min(t), D(t)), diagnostics.csv, config.json, summary.json, final.png.
-Built on tisph.run.RunRequest / run.
+Built on tisph.app.run.RunRequest / run.
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ import sys
 from pathlib import Path
 
 import _common
-from tisph.presets import PRESETS
+from tisph.scenes.presets import PRESETS
 
 PRESET = "fig7-tipstreaming"
 SHORTER = {"Lx": "8"}  # over the preset's values (the 18R box)

@@ -32,9 +32,9 @@ import numpy as np  # noqa: E402
 
 import _common  # noqa: E402
 from tisph import Simulation  # noqa: E402
-from tisph.model import FLUID  # noqa: E402
-from tisph.params import InputError  # noqa: E402
-from tisph.progress import advance, time_bar  # noqa: E402
+from tisph.app.progress import advance, time_bar  # noqa: E402
+from tisph.model.params import InputError  # noqa: E402
+from tisph.model.setup import FLUID  # noqa: E402
 from tisph.scenes.couette import startup_profile  # noqa: E402
 
 COUETTE_TIMES = (0.05, 0.2, 0.5, 2.0)  # the profiles drawn on couette.png (diffusion time H^2 / (pi^2 nu) = 1.6)
@@ -112,7 +112,7 @@ def couette_movie(profiles, z_fine, flow, path):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from tisph.movie import open_mp4
+    from tisph.output.movie import open_mp4
 
     U, H, nu = flow
     fig = Figure(figsize=(MOVIE_PX[0] / 100, MOVIE_PX[1] / 100), dpi=100)

@@ -1,9 +1,9 @@
 """Small set-ups built directly on `Setup` (no scene), shared by the core tests."""
 import numpy as np
 
-from tisph import checkpoint
-from tisph.model import FLUID, Phase, Setup, lattice
-from tisph.numerics import derive, derive_from
+from tisph.io import checkpoint
+from tisph.model.numerics import derive, derive_from
+from tisph.model.setup import FLUID, Phase, Setup, lattice
 
 EMPTY_RUNNER = checkpoint.RunnerState(0.0, 0.0, [], {}, {}, [], None, None)  # a runner state at t = 0
 
@@ -50,7 +50,7 @@ UNIT_FACTORS = {"cfl": 1.0, "viscous": 1.0, "capillary": 1.0, "surfactant": 1.0}
 def make_solver(setup, dt_factor=1.0, factors=None, **kwargs):
     """A Solver of a Setup with its derived numerics: the default step factors, or `factors` (e.g. UNIT_FACTORS,
     for a test sized by a number of steps of the step before the factors)."""
-    from tisph.solver import Solver
+    from tisph.sph.solver import Solver
 
     return Solver(setup, derive(setup, dt_factor, **(factors or {})), **kwargs)
 
@@ -68,7 +68,7 @@ def scene_setup(name, dim, res, **overrides):
 def scene_solver(setup, values, fused=True, density_error_bound=None):
     """A Solver for a scene's Setup with the scene's numerics, as the runner makes it (time-step factor,
     density variation, density bound and curvature from the values; the bound replaceable)."""
-    from tisph.solver import Solver
+    from tisph.sph.solver import Solver
 
     bound = values["density_error_bound"] if density_error_bound is None else density_error_bound
     options = {"curvature": values["curvature"]} if "curvature" in values else {}  # scenes with an interface

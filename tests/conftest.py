@@ -10,7 +10,7 @@ import pytest  # noqa: E402
 def ti_cpu():
     """ti.init(cpu, f64) for one test. Taichi aborts if a field of an old runtime is touched after a reset,
     so every test that builds fields takes this fixture and builds its own."""
-    from tisph.solver import init_taichi
+    from tisph.sph.solver import init_taichi
 
     init_taichi("cpu", "f64")
     yield

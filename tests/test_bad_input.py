@@ -20,8 +20,9 @@ import pytest
 
 from builders import EMPTY_RUNNER
 from launch import tisph_run
-from tisph import checkpoint, cli
-from tisph.params import InputError, parse_res
+from tisph import cli
+from tisph.io import checkpoint
+from tisph.model.params import InputError, parse_res
 
 LIVE_FILES = {"malformed": "Ca = = 1\n", "unknown": "viscosity = 2\n", "structural": "res = 20\n",
               "range": "Ca = -1\n", "type": "Ca = 'high'\n"}

@@ -11,8 +11,8 @@ import pytest
 
 from builders import EMPTY_RUNNER, make_solver, two_phase_box
 from launch import run_in_process, tisph_run
-from tisph import checkpoint
-from tisph.params import InputError
+from tisph.io import checkpoint
+from tisph.model.params import InputError
 
 COUETTE = ["couette", "--set", "Lz=2", "--no-render", "--quiet"]  # 200 fluid + 60 wall particles
 
@@ -106,7 +106,7 @@ def test_wall_clock_trigger_writes_checkpoints_while_running(tmp_path, monkeypat
     clock is replaced by one that advances 0.3 s per reading (the schedule reads it once a step), so with S = 1
     a checkpoint falls every 4th step: the steps saved are 4, 8, 12, ... and the run's end, and the file on disk
     is the end's."""
-    from tisph import run as runner
+    from tisph.app import run as runner
 
     clock = iter(0.3 * k for k in range(10**6))
     monkeypatch.setattr(checkpoint.time, "monotonic", lambda: next(clock))

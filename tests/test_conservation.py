@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from builders import UNIT_FACTORS, make_solver, two_phase_box
-from tisph.model import FLUID, Phase, Setup, lattice
+from tisph.model.setup import FLUID, Phase, Setup, lattice
 
 
 def random_velocity(amplitude):

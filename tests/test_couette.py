@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from builders import couette_solver, scene_setup, scene_solver
-from tisph.run import RunRequest, run
+from tisph.app.run import RunRequest, run
 
 T_STARTUP = 0.125
 
@@ -85,7 +85,7 @@ def test_shear_drop_linear_start_is_the_steady_couette_flow(ti_cpu):
     (initial_flow = rest starts a Fourier transient that decays over ~Lz^2/(pi^2 nu)). res 5, Lx = 3, Lz = 4,
     Re = 1, to t = 0.15, relative L2 of u_x - z over |z| > 1.5. Measured: rest 0.37 (the start-up transient),
     linear 3.9e-3 (the drop's disturbance)."""
-    from tisph.model import FLUID
+    from tisph.model.setup import FLUID
 
     errors = {}
     for start in ("linear", "rest"):

@@ -8,8 +8,9 @@ import pyvista as pv
 
 from launch import ROOT, python
 from pictures import not_blank
-from tisph import render
-from tisph.vtk import read_pvd
+from tisph.io import results
+from tisph.io.vtk import read_pvd
+from tisph.output import plots, render
 
 DEMO = ROOT / "demos" / "shear_drop.py"
 FRAMES = 3
@@ -46,10 +47,10 @@ def test_demo_diagnostics_plot_teaches_the_right_numbers(run_dir):
     """diagnostics.png: the kernel-averaged Gamma_max (not the per-particle one, which band-edge spikes push to
     5-12) with the level 1/beta where alpha reaches 0, and D with the 2D small-deformation theory D = Ca."""
     csv = run_dir / "diagnostics.csv"
-    panels = {p["column"]: p for p in render.diagnostic_panels(csv)}
-    assert list(panels) == ["D", "gamma_max_smooth"] == render.plot_diagnostics(csv, run_dir / "again.png")
+    panels = {p["column"]: p for p in plots.diagnostic_panels(csv)}
+    assert list(panels) == ["D", "gamma_max_smooth"] == plots.plot_diagnostics(csv, run_dir / "again.png")
     gamma = panels["gamma_max_smooth"]
-    assert np.allclose(gamma["values"], render.read_diagnostics(csv)["gamma_max_smooth"])
+    assert np.allclose(gamma["values"], results.read_diagnostics(csv)["gamma_max_smooth"])
     (label, level), = gamma["references"]
     assert np.allclose(level, 3.0) and "1/β" in label  # the demo's beta = 1/3 (config.json parameters)
     (label, theory), = panels["D"]["references"]
@@ -60,12 +61,12 @@ def test_demo_diagnostics_plot_teaches_the_right_numbers(run_dir):
 def test_diagnostics_plot_lines_follow_the_config(tmp_path):
     """beta = 0: no 1/beta line; a scene without a deformation theory (static drop): no D line; 3D shear drop:
     Taylor (P13) and Shapira-Haber (SH) at the run's Ca and lambda; a live Ca column moves the theory line."""
-    from tisph.theory import confined_deformation, taylor_deformation
+    from tisph.analysis.theory import confined_deformation, taylor_deformation
 
     def panels(config, csv):
         (tmp_path / "config.json").write_text(json.dumps(config))
         (tmp_path / "diagnostics.csv").write_text(csv)
-        return {p["column"]: p["references"] for p in render.diagnostic_panels(tmp_path / "diagnostics.csv")}
+        return {p["column"]: p["references"] for p in plots.diagnostic_panels(tmp_path / "diagnostics.csv")}
 
     rows = "step,t,D,gamma_max,gamma_max_smooth\n0,0,0,1,1\n10,1,0.2,9,1.5\n"
     clean_beta = {"scene": "shear_drop", "dim": 2, "parameters": {"Ca": 0.2, "gamma0": 1.0, "beta": 0.0}}

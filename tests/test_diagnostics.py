@@ -1,4 +1,4 @@
-"""Tests of tisph.diagnostics on synthetic lattice drops with known shape (pure numpy, fast).
+"""Tests of tisph.analysis.diagnostics on synthetic lattice drops with known shape (pure numpy, fast).
 
 Tolerances were measured on the lattices used here (cell-centred square/cubic lattices, body not aligned
 with the lattice): at dx = 0.02 (2D) the errors are |dD/D| <= 0.3 %, |d angle| <= 0.09 deg,
@@ -8,7 +8,7 @@ with the lattice): at dx = 0.02 (2D) the errors are |dD/D| <= 0.3 %, |d angle| <
 import numpy as np
 import pytest
 
-from tisph.diagnostics import (
+from tisph.analysis.diagnostics import (
     block_standard_error,
     carrier_labels,
     decay_rate,

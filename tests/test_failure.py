@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-import tisph.run
+import tisph.app.run
 from builders import couette_solver, make_solver, scene_setup, scene_solver, two_phase_box
-from tisph.model import FLUID
-from tisph.solver import GAMMA_CHECK_EVERY, NumericalFailure, Solver
+from tisph.model.setup import FLUID
+from tisph.sph.solver import GAMMA_CHECK_EVERY, NumericalFailure, Solver
 
 
 def test_nan_velocity_raises(ti_cpu):
@@ -34,7 +34,8 @@ def test_list_overflow_stops_the_run(ti_cpu):
     """Particles squeezed to half the spacing (4x the lattice density, 2D): a particle sees ~4 x 24 neighbours,
     more than the row capacity (72), and the build raises NeighbourOverflow naming both counts; a row is never
     cut short silently."""
-    from tisph.neighbors import NeighbourOverflow, row_capacity
+    from tisph.model.grid import row_capacity
+    from tisph.sph.neighbors import NeighbourOverflow
 
     setup = two_phase_box(2)
     setup.x = 0.5 + 0.5 * (setup.x - 0.5)
@@ -48,7 +49,7 @@ class OverflowingSolver(Solver):
 
     def step(self):
         if self.steps == 4:
-            from tisph.neighbors import NeighbourOverflow
+            from tisph.sph.neighbors import NeighbourOverflow
 
             raise NeighbourOverflow("a particle has 999 neighbours, above the list capacity 72")
         return super().step()
@@ -68,7 +69,7 @@ class CorruptedSolver(Solver):
 def test_runner_exit_3_keeps_last_good_state(tmp_path, monkeypatch):
     from tisph import cli
 
-    monkeypatch.setattr(tisph.run, "Solver", CorruptedSolver)
+    monkeypatch.setattr(tisph.app.run, "Solver", CorruptedSolver)
     out = tmp_path / "out"
     code = cli.main(["run", "couette", "--set", "Lz=2", "--t-end", "0.1", "--output-interval", "0.002",
                      "--out", str(out), "--no-render", "--quiet"])
@@ -82,10 +83,10 @@ def test_runner_exit_3_keeps_last_good_state(tmp_path, monkeypatch):
 
 def test_a_failed_drop_run_keeps_the_regime_it_reached(tmp_path, monkeypatch):
     """A drop run that fails (a NaN at step 5) reports, beside the failure, the regime of the rows written
-    before it (tisph/regime.py), as the sweep's table does: a drop at rest after four steps is steady."""
+    before it (tisph/analysis/regime.py), as the sweep's table does: a drop at rest after four steps is steady."""
     from tisph import cli
 
-    monkeypatch.setattr(tisph.run, "Solver", CorruptedSolver)
+    monkeypatch.setattr(tisph.app.run, "Solver", CorruptedSolver)
     out = tmp_path / "out"
     code = cli.main(["run", "shear_drop", "--res", "5", "--set", "Lx=3", "--set", "Lz=3", "--t-end", "0.1",
                      "--output-interval", "1e-4", "--out", str(out), "--no-render", "--quiet"])
@@ -98,7 +99,7 @@ def test_runner_exit_3_on_a_list_overflow(tmp_path, monkeypatch):
     state kept."""
     from tisph import cli
 
-    monkeypatch.setattr(tisph.run, "Solver", OverflowingSolver)
+    monkeypatch.setattr(tisph.app.run, "Solver", OverflowingSolver)
     out = tmp_path / "out"
     code = cli.main(["run", "couette", "--set", "Lz=2", "--t-end", "0.1", "--out", str(out), "--no-render",
                      "--quiet"])

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from builders import scene_solver
-from tisph.run import RunRequest, prepare
-from tisph.solver import init_taichi
+from tisph.app.run import RunRequest, prepare
+from tisph.sph.solver import init_taichi
 
 SLOW = pytest.mark.slow  # the fast tier keeps one case: the static drop (walls off, surface tension on)
 CASES = [  # (preset or scene, dim, res, steps, overrides)

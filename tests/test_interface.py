@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from builders import UNIT_FACTORS, make_solver, periodic_box
-from tisph.interface import InterfaceTerms
-from tisph.model import Phase
-from tisph.run import RunRequest, run
+from tisph.app.run import RunRequest, run
+from tisph.model.setup import Phase
 from tisph.scenes.drops import capillary_mode_2d
-from tisph.solver import init_taichi
+from tisph.sph.interface import InterfaceTerms
+from tisph.sph.solver import init_taichi
 
 L = 3.0  # box side; the drop (R = 1) sits at the box centre C0 unless moved
 RES = {2: 20, 3: 10}  # R / dx of the lattice drops (task: 20 in 2D, 10 in 3D)

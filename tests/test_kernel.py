@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from tisph.kernel import KERNELS, SUPPORT_FACTOR, Kernel, normalisation
+from tisph.model.kernels import KERNELS, SUPPORT_FACTOR, normalisation
+from tisph.sph.kernel import Kernel
 
 H = 0.37  # an arbitrary smoothing length: the normalisation must scale as 1/h^d
 

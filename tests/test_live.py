@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from builders import couette_solver
-from tisph import run as runner
-from tisph.params import InputError
-from tisph.run import LIVE_POLL_STEPS, RunRequest
+from tisph.app import run as runner
+from tisph.app.run import LIVE_POLL_STEPS, RunRequest
+from tisph.model.params import InputError
 
 EDIT_AT = 20
 
@@ -78,7 +78,7 @@ def test_live_file_created_after_the_start_reaches_the_run(tmp_path, monkeypatch
 
 
 def test_rejected_live_edit_changes_nothing(ti_cpu):
-    from tisph.live import LiveParameters
+    from tisph.app.live import LiveParameters
 
     scene, sim = couette_solver(2, Lz=2.0)
     live = LiveParameters(scene, scene.resolve({"Lz": 2.0}), 2, 10, sim)

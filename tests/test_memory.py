@@ -1,11 +1,11 @@
-"""The memory check (tisph/memory.py): particle counts before building, bytes per particle, the refusal."""
+"""The memory check (tisph/app/memory.py): particle counts before building, bytes per particle, the refusal."""
 import math
 
 import numpy as np
 import pytest
 
-from tisph import memory
-from tisph.params import InputError
+from tisph.app import memory
+from tisph.model.params import InputError
 from tisph.scenes import SCENES
 
 # (scene, dim, res, overrides): every scene in 2D and 3D at a small res, plus the geometry options
@@ -82,9 +82,9 @@ def test_bytes_per_particle_match_the_solver_fields(monkeypatch, name, dim, res,
     tables stay below their row; the whole estimate is the fields plus the numpy part. The solver's kernels
     are not needed for its allocations, so they are skipped (no compilation: the test takes seconds)."""
     from builders import scene_solver
-    from tisph.soluble import BulkTerms
-    from tisph.solver import Solver, init_taichi
-    from tisph.surfactant import SurfactantTerms
+    from tisph.sph.soluble import BulkTerms
+    from tisph.sph.solver import Solver, init_taichi
+    from tisph.sph.surfactant import SurfactantTerms
 
     init_taichi("cpu", precision)  # a fresh runtime: no field of an earlier test is touched
     monkeypatch.setattr(Solver, "refresh", lambda self: None)
@@ -173,7 +173,7 @@ def test_check_memory_limit_and_unknown_memory(monkeypatch):
 
 def test_prepare_refuses_before_building(monkeypatch):
     """run.prepare() checks the memory before scene.build(): the refused run never builds a particle array."""
-    from tisph.run import RunRequest, prepare
+    from tisph.app.run import RunRequest, prepare
     from tisph.scenes.shear_drop import ShearDrop
 
     def no_build(self, values, dim, res):

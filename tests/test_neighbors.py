@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from tisph.model import FLUID, WALL
-from tisph.neighbors import NeighbourGrid
+from tisph.model.setup import FLUID, WALL
+from tisph.sph.neighbors import NeighbourGrid
 
 
 def brute_force(x, kind, lo, hi, axes, support):

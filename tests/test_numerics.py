@@ -5,8 +5,8 @@ import pytest
 
 from builders import scene_setup
 from launch import ROOT
-from tisph.numerics import LIMITS, STEP_FACTOR_MAX, derive, derive_from
-from tisph.params import InputError
+from tisph.model.numerics import LIMITS, STEP_FACTOR_MAX, derive, derive_from
+from tisph.model.params import InputError
 from tisph.scenes import SCENES
 
 
@@ -72,7 +72,7 @@ def test_bounds_are_where_dt_limits_found_the_limits_stable():
 
 
 def test_start_up_line_shows_each_limit_with_its_factor():
-    from tisph.run import RunRequest, describe, prepare
+    from tisph.app.run import RunRequest, describe, prepare
 
     prep = prepare(RunRequest(scene="shear_drop", res=5, overrides={"cfl_factor": "2.5", "viscous_factor": "0.5"},
                               out="unused"))

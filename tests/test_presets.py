@@ -1,9 +1,9 @@
-"""The paper's cases as presets (tisph/presets.py): values under the user's, end times per dimension."""
+"""The paper's cases as presets (tisph/scenes/presets.py): values under the user's, end times per dimension."""
 import pytest
 
-from tisph.params import InputError
-from tisph.presets import PRESETS, apply_preset
+from tisph.model.params import InputError
 from tisph.scenes import SCENES
+from tisph.scenes.presets import PRESETS, apply_preset
 
 
 def test_every_preset_resolves_in_its_scene():

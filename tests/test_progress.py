@@ -1,7 +1,7 @@
-"""The progress bar (tisph/progress.py): simulated time from 0 to t_end, never backwards, never past the end."""
+"""The progress bar (tisph/app/progress.py): simulated time from 0 to t_end, never backwards, never past the end."""
 import io
 
-from tisph.progress import advance, time_bar
+from tisph.app.progress import advance, time_bar
 
 
 def test_bar_follows_simulated_time_and_stays_in_range(monkeypatch):

@@ -1,4 +1,4 @@
-"""Breakup regimes (tisph/regime.py): splits found on synthetic drops, and the rule on synthetic histories."""
+"""Breakup regimes (tisph/analysis/regime.py): splits found on synthetic drops, and the rule on synthetic histories."""
 import csv
 import json
 import math
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from launch import run_in_process
-from tisph import regime
-from tisph.diagnostics import fragments
+from tisph.analysis import regime
+from tisph.analysis.diagnostics import fragments
 
 DX = 0.05
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from tisph import render
-from tisph.movie import FrameWriter, picture, write_gif
-from tisph.vtk import read_pvd, write_pvd, write_vtp
+from tisph.io.vtk import read_pvd, write_pvd, write_vtp
+from tisph.output import plots, render
+from tisph.output.movie import FrameWriter, picture, write_gif
 
 DX = 0.1
 
@@ -169,9 +169,9 @@ def test_vtp_and_pvd_load_back_with_the_fields(tmp_path, dim):
 def test_diagnostics_plot_prefers_deformation_and_gamma_max(tmp_path):
     csv = tmp_path / "d.csv"
     csv.write_text("step,t,kinetic_energy,max_speed,D,gamma_max\n0,0,0,0,0,1\n10,0.1,1,2,0.05,1.2\n")
-    assert render.plot_diagnostics(csv, tmp_path / "d.png") == ["D", "gamma_max"]
+    assert plots.plot_diagnostics(csv, tmp_path / "d.png") == ["D", "gamma_max"]
     csv.write_text("step,t,D,gamma_max,gamma_max_smooth,beta\n0,0,0,1,1,0.3333\n10,0.1,0.05,9.5,1.3,0.3333\n")
-    assert render.plot_diagnostics(csv, tmp_path / "s.png") == ["D", "gamma_max_smooth"]  # not the spiky one
+    assert plots.plot_diagnostics(csv, tmp_path / "s.png") == ["D", "gamma_max_smooth"]  # not the spiky one
     csv.write_text("step,t,kinetic_energy,max_speed\n0,0,0,0\n10,0.1,1,2\n")
-    assert render.plot_diagnostics(csv, tmp_path / "e.png") == ["kinetic_energy", "max_speed"]
+    assert plots.plot_diagnostics(csv, tmp_path / "e.png") == ["kinetic_energy", "max_speed"]
     assert iio.imread(tmp_path / "e.png").std() > 10

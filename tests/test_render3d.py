@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from pictures import not_blank
-from tisph import movie, render, render3d
-from tisph.movie import FrameWriter
+from tisph.output import movie, render, render3d
+from tisph.output.movie import FrameWriter
 
 DX = 0.1
 AXES = np.array([1.3, 0.8, 0.7])  # the ellipsoid's semi-axes along x, y, z

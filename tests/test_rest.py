@@ -41,7 +41,7 @@ def test_particles_on_the_mirror_planes_stay_finite(ti_cpu):
     (Kernel.f). Their image also doubles their own W(0) in the density sum (+~50 % here), so the density
     bound is lifted to 1. Ten steps: every velocity finite (the solver's non-finite check raises otherwise),
     and the flow stays symmetric about the planes (v_y = 0 on them to round-off)."""
-    from tisph.model import FLUID, Phase, Setup, lattice
+    from tisph.model.setup import FLUID, Phase, Setup, lattice
 
     n_side, dx = 10, 0.1
     x = lattice(np.zeros(3), np.ones(3), dx)

@@ -1,4 +1,4 @@
-"""Soluble surfactant (tisph/soluble.py; docs/equations.md SB, SX, SXT): Langmuir equilibrium is kept, also with
+"""Soluble surfactant (tisph/sph/soluble.py; docs/equations.md SB, SX, SXT): Langmuir equilibrium is kept, also with
 a fast exchange (the exchange's step limit, SXT, against the linearised exchange built here from the
 positions), well-mixed exchange follows the kinetic ODE, bulk diffusion decays at the analytic rate at two
 resolutions and does not cross the interface, adsorption stops at saturation, the total sum m_s + sum m_b is
@@ -12,10 +12,10 @@ import pytest
 
 from builders import disturb_shear_drop, record, scene_setup
 from builders import scene_solver as solver
-from tisph.model import FLUID
-from tisph.numerics import derive, derive_from
-from tisph.params import InputError
-from tisph.solver import Solver, init_taichi
+from tisph.model.numerics import derive, derive_from
+from tisph.model.params import InputError
+from tisph.model.setup import FLUID
+from tisph.sph.solver import Solver, init_taichi
 
 
 def build(name, overrides, dim, res):
@@ -288,7 +288,7 @@ def test_live_biot_number(ti_cpu):
     """Bi is live: a change reaches the exchange coefficients (k_d and k_a together, 4x for Bi 1 -> 4, so
     Gamma0 stays the equilibrium) and the sub-step limit (every exchange rate is proportional to Bi at a
     fixed h_a and coverage, so dt_exchange falls 4x), without a rebuild; adsorption_depth is structural."""
-    from tisph.live import LiveParameters
+    from tisph.app.live import LiveParameters
 
     scene, values, setup = build("shear_drop", {"gamma0": 1.0, "soluble_in": "bulk", "Bi": 1.0}, 2, 5)
     sim = solver(setup, values)
@@ -306,7 +306,7 @@ def test_live_biot_number(ti_cpu):
 def test_live_bulk_peclet_number(ti_cpu):
     """Pe_b is live (shear_drop): Pe_b 10 -> 2.5 reaches D_b on the device, the bulk diffusion rate dm_b/dt of a
     noisy C (Bi = 0: diffusion alone) computed by refresh() grows 4x, and its dt limit falls 4x."""
-    from tisph.live import LiveParameters
+    from tisph.app.live import LiveParameters
 
     scene, values, setup = build("shear_drop", {"gamma0": 1.0, "soluble_in": "bulk", "Bi": 0.0, "Pe_b": 10.0}, 2, 5)
     model = setup.surfactant.soluble
@@ -437,9 +437,9 @@ def test_bulk_diffusion_on_a_mirror_plane_stays_finite(ti_cpu):
     fluid step ~17 sub-steps): each particle on a plane meets its own image at r = 0, where the sub-steps'
     diffusion pass (SB) divided 0 by 0 for (dW/dr)/r; with Kernel.f, as the force pass has it, every bulk mass
     and rate stays finite, and sum m_b holds to round-off."""
-    from tisph.model import Phase, Setup, lattice
-    from tisph.soluble import SolubleModel
-    from tisph.surfactant import SurfactantModel
+    from tisph.model.setup import Phase, Setup, lattice
+    from tisph.model.soluble import SolubleModel
+    from tisph.model.surfactant import SurfactantModel
 
     dx = 0.1
     x = lattice(np.zeros(3), np.ones(3), dx)
@@ -469,7 +469,7 @@ def test_insoluble_run_compiles_no_bulk_kernel():
     """The insoluble default (soluble_in = none): no BulkTerms, none of its kernels compiled in the staged step
     and no bulk output; with a soluble surfactant the staged step launches them (the fused step compiles
     the passes into Solver._cycle under ti.static(has_bulk))."""
-    from tisph.soluble import BulkTerms
+    from tisph.sph.soluble import BulkTerms
 
     for soluble_in, expected in (("none", set()), ("bulk", set(BULK_KERNELS))):
         init_taichi("cpu", "f64")  # a fresh runtime empties the record
@@ -502,7 +502,7 @@ def test_soluble_run_resumes_bitwise(tmp_path):
 def test_negative_bulk_concentration_stops_the_run(ti_cpu):
     """The positivity check covers C: a carrier driven far below 0 stops the run (NumericalFailure, exit 3)
     at the next check, naming the bulk concentration."""
-    from tisph.solver import GAMMA_CHECK_EVERY, NumericalFailure
+    from tisph.sph.solver import GAMMA_CHECK_EVERY, NumericalFailure
 
     scene, values, setup = build("soluble_drop", {"Bi": 0.0}, 2, 6)
     sim = solver(setup, values)
@@ -518,7 +518,7 @@ def test_negative_bulk_concentration_stops_the_run(ti_cpu):
 def test_start_up_line_prints_the_sub_steps():
     """The start-up line names the most surfactant sub-steps a fluid step takes (16 at Bi = 500, R/dx = 10:
     the exchange limit), the number config.json saves."""
-    from tisph.run import RunRequest, describe, prepare
+    from tisph.app.run import RunRequest, describe, prepare
 
     prep = prepare(RunRequest(scene="soluble_drop", res=10, overrides={"Bi": "500", "soluble_in": "bulk"},
                               out="unused"))

@@ -1,4 +1,4 @@
-"""Insoluble surfactant (tisph/surfactant.py; paper P6, P10, P11, P14; Adami, Hu & Adams 2010).
+"""Insoluble surfactant (tisph/sph/surfactant.py; paper P6, P10, P11, P14; Adami, Hu & Adams 2010).
 
 Geometries are few on purpose: Taichi bakes n and the box into its kernels, so every new geometry is a new
 compile (2D ~10 s, 3D ~35 s on 2 cores with a cold offline cache). Most 2D tests share the
@@ -13,13 +13,14 @@ import pytest
 import taichi as ti
 
 from builders import disturb_shear_drop, record, scene_setup, scene_solver
-from tisph.model import FLUID
-from tisph.numerics import derive
-from tisph.params import InputError
+from tisph.model.numerics import derive
+from tisph.model.params import InputError
+from tisph.model.setup import FLUID
+from tisph.model.surfactant import LANGMUIR_GUARD, SurfactantModel
 from tisph.scenes import SCENES
 from tisph.scenes.surfactant_params import surfactant_model
-from tisph.solver import Solver, init_taichi
-from tisph.surfactant import LANGMUIR_GUARD, SurfactantModel, SurfactantTerms
+from tisph.sph.solver import Solver, init_taichi
+from tisph.sph.surfactant import SurfactantTerms
 
 # the per-stage launchers; a fused step (Solver._cycle) compiles the passes into one kernel, tests/test_fused.py
 SURFACTANT_KERNELS = ("seed", "hand_over", "concentration", "gradient", "transport", "_limiters", "_update", "_measure")
@@ -438,7 +439,7 @@ def test_clean_run_launches_no_surfactant_kernel(ti_cpu):
     Taichi kernel compiles on its first launch; ti.init empties the record). The fused step launches only
     Solver._cycle, which has no surfactant object to compile in; the staged step launches the interface
     kernels and no surfactant one. The positive side is in test_uniform_gamma_static_drop."""
-    from tisph.interface import InterfaceTerms
+    from tisph.sph.interface import InterfaceTerms
 
     _, values, st = scene_setup("shear_drop", 2, 5, Lx=3.0, Lz=3.0)
     assert st.surfactant is None

@@ -20,10 +20,12 @@ import pytest
 from builders import EMPTY_RUNNER
 from launch import ROOT, tisph
 from pictures import not_blank
-from tisph import checkpoint, regime, scenes
-from tisph import sweep as sweep_module
+from tisph import scenes
+from tisph.analysis import regime
 from tisph.cli import main
-from tisph.params import InputError
+from tisph.io import checkpoint
+from tisph.model.params import InputError
+from tisph.studies import sweep as sweep_module
 
 # clean drop (no surfactant kernels to compile), 2D, R/dx = 5: ~4 s a case on one thread, mostly compiling
 TINY = """scene = "shear_drop"
@@ -97,7 +99,7 @@ def client_builds_nothing(monkeypatch):
     def build(self, *args):
         raise AssertionError(f"{self.name}.build called on the sweep's client")
 
-    monkeypatch.setattr("tisph.run.check_memory", refuse_memory)
+    monkeypatch.setattr("tisph.app.run.check_memory", refuse_memory)
     for scene in scenes.SCENES.values():
         monkeypatch.setattr(type(scene), "build", build)
 
@@ -368,7 +370,7 @@ def test_a_resume_refused_by_the_memory_check_deletes_nothing(tmp_path, monkeypa
     before = {p.name: p.read_bytes() for p in folder.iterdir() if p.name != "case.json"}
     calls = []
     monkeypatch.setattr(sweep_module, "tisph_process", in_process(calls))
-    monkeypatch.setattr("tisph.run.check_memory", refuse_memory)
+    monkeypatch.setattr("tisph.app.run.check_memory", refuse_memory)
     row = sweep_module.run_case(case, str(folder), 1, 60.0)
     assert [c[:2] for c in calls] == [["run", "--resume"]]  # no fresh start after the refusal
     assert {p.name: p.read_bytes() for p in folder.iterdir() if p.name not in ("case.json", ".lock")} == before
@@ -519,7 +521,7 @@ def test_dask_sweep_survives_a_killed_worker(tmp_path):
 def test_every_committed_spec_is_accepted(spec, tmp_path):
     """Each spec in sweeps/ passes the sweep's checks with today's parameters and their bounds (a default that
     moves, like the time-step factors, must not turn a committed spec into bad input), on the CPU."""
-    from tisph import sweep_spec
+    from tisph.studies import sweep_spec
 
     sweep = sweep_spec.load(ROOT / "sweeps" / spec, tmp_path, {"arch": "cpu"})
     assert len(sweep.cases) >= 2

@@ -1,8 +1,8 @@
-"""Small-deformation theory (tisph/theory.py): Taylor's value, and the wall reflection behind Shapira & Haber's
+"""Small-deformation theory (tisph/analysis/theory.py): Taylor's value, and the wall reflection behind Shapira & Haber's
 coefficient, computed from first principles."""
 import pytest
 
-from tisph.theory import (
+from tisph.analysis.theory import (
     C_SHAPIRA_HABER,
     confined_deformation,
     stresslet_factor,

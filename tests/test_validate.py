@@ -5,7 +5,7 @@ import shlex
 
 import pytest
 
-import tisph.validate as validate
+import tisph.studies.validate as validate
 from launch import ROOT, tisph
 
 

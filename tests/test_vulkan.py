@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from launch import python, require, tisph
-from tisph.render import read_diagnostics
+from tisph.io.results import read_diagnostics
 
 NO_DEVICE = "no Vulkan device: apt-get install mesa-vulkan-drivers libvulkan1"
 BACKEND = {"vulkan": "vulkan", "cpu": "x64"}  # the arch Taichi reports having started
@@ -36,7 +36,7 @@ BACKEND = {"vulkan": "vulkan", "cpu": "x64"}  # the arch Taichi reports having s
 def vulkan():
     """A Vulkan device Taichi really starts on: ti.init(arch=ti.vulkan) falls back to the CPU silently, so the
     probe prints the arch init_taichi reports, in a subprocess of its own."""
-    probe = python("-c", "from tisph.solver import init_taichi; print(init_taichi('vulkan', 'f32'))", timeout=120)
+    probe = python("-c", "from tisph.sph.solver import init_taichi; print(init_taichi('vulkan', 'f32'))", timeout=120)
     words = probe.stdout.split()
     require(probe.returncode == 0 and words and words[-1] == "vulkan", NO_DEVICE)
 
@@ -142,7 +142,7 @@ print(ti.lang.impl.current_cfg().arch.name, f.snode.parent().ptr.offset_bytes_in
 def test_taichi_spirv_f64_layout(vulkan, tmp_path):
     """The cause of the vulkan + f64 refusal: f[0] = a writes a's low word over pre[2]. Measured: 'vulkan 12
     0x12345678' (the cpu prints 'x64 16 0xffffffff'). If this fails after a Taichi upgrade, the layout may be
-    fixed: run tisph on vulkan in f64 and revisit the refusal in tisph/run.py prepare()."""
+    fixed: run tisph on vulkan in f64 and revisit the refusal in tisph/app/run.py prepare()."""
     script = tmp_path / "repro.py"  # a file: Taichi reads the kernels' source
     script.write_text(LAYOUT_REPRO)
     proc = python(script, cwd=tmp_path, timeout=120)

@@ -1,7 +1,8 @@
-"""The live window (gui.py, controls.py, screen.py): a scripted window drives the Session through every key
-(restart, preset switch, recording, screenshot, quit, a rejected and an accepted slider change), each run an
-ordinary run directory; the real 2D window under Xvfb draws Gamma colours and its colour bar; the device-side
-shape agrees with diagnostics.deformation; the frame pacing; bad --gui options are one line and exit 2."""
+"""The live window (tisph/windows: session, window2d, controls, screen): a scripted window drives the Session
+through every key (restart, preset switch, recording, screenshot, quit, a rejected and an accepted slider
+change), each run an ordinary run directory; the real 2D window under Xvfb draws Gamma colours and its colour
+bar; the device-side shape agrees with diagnostics.deformation; the frame pacing; bad --gui options are one
+line and exit 2."""
 import json
 
 import imageio
@@ -11,9 +12,9 @@ import pytest
 
 from display import display
 from launch import ENV, tisph
-from tisph import controls, gui
-from tisph.run import RunRequest, execute, run
-from tisph.screen import colour_table
+from tisph.app.run import RunRequest, execute, run
+from tisph.windows import controls, session
+from tisph.windows.screen import colour_table
 
 SMALL = ["--preset", "fig2-surfactant", "--res", "5", "--t-end", "0.3"]
 
@@ -25,7 +26,7 @@ class ScriptedWindow:
         self.script, self.frame, self.drawn, self.shown = dict(script), 0, [], []
 
     def attach(self, runner):
-        from tisph.screen import Screen
+        from tisph.windows.screen import Screen
 
         self.live, self.screen, self.moves = runner.live, Screen(runner.sim), {}
 
@@ -61,11 +62,11 @@ class ScriptedWindow:
 
 def session_run(tmp_path, monkeypatch, script, **request):
     window = ScriptedWindow(script)
-    monkeypatch.setattr(gui, "open_window", lambda dim: window)
+    monkeypatch.setattr(session, "open_window", lambda dim: window)
     monkeypatch.setenv("DISPLAY", ":scripted")  # check_display looks for one; the scripted window needs none
     req = RunRequest(**{"preset": "fig2-surfactant", "res": 5, "t_end": 0.3, "out": str(tmp_path / "live"),
                         "quiet": True, "gui": True, **request})
-    return gui.interactive(req, execute), window
+    return session.interactive(req, execute), window
 
 
 def test_session_sliders_recording_and_screenshot(tmp_path, monkeypatch):
@@ -132,7 +133,7 @@ def test_live_shape_matches_the_diagnostics(ti_cpu):
 
     sim = Simulation(preset="fig7-tipstreaming", res=5)
     sim.advance(1.0)
-    from tisph.screen import Screen
+    from tisph.windows.screen import Screen
 
     screen = Screen(sim.solver)
     screen.shape()  # the first call finds the centroid from (0, 0)
@@ -160,7 +161,7 @@ def test_bad_gui_options_are_one_line(tmp_path, monkeypatch, capsys):
     for request, message in ((dict(gui=True), "--gui: no display found"),
                              (dict(gui_frames=3), "--gui-frames 3: allowed a whole number >= 1, with --gui")):
         out = tmp_path / "x"
-        assert run(RunRequest(preset="fig2-clean", res=5, out=str(out), **request))[0] == 2
+        assert run(RunRequest(preset="fig2-clean", res=5, out=str(out), **request), session.interactive)[0] == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and message in err[0], err
         assert not out.exists()

@@ -1,4 +1,4 @@
-"""The 3D live window (tisph/window3d.py, GGUI) under a private Xvfb with Mesa's software Vulkan (lavapipe).
+"""The 3D live window (tisph/windows/window3d.py, GGUI) under a private Xvfb with Mesa's software Vulkan (lavapipe).
 
 A `run --gui` in 3D draws a few frames and saves the last as window.png: it must show the drop (not blank),
 with the interface in its Gamma colour (uniform Gamma0 = 1 at the start, a third of the colour range [0, 1/beta]
@@ -23,9 +23,9 @@ import pytest
 
 from display import display
 from launch import ENV, python, require
-from tisph.params import InputError
-from tisph.screen import PHASE_RGB, colour_table
-from tisph.window3d import NO_VULKAN, SIZE, check_vulkan
+from tisph.model.params import InputError
+from tisph.windows.screen import PHASE_RGB, colour_table
+from tisph.windows.window3d import NO_VULKAN, SIZE, check_vulkan
 
 ARGS = ["--preset", "fig2-surfactant", "--dim", "3", "--res", "4", "--quiet"]
 NO_DEVICE = "no Vulkan device for GGUI: apt-get install mesa-vulkan-drivers libvulkan1"

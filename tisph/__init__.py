@@ -8,7 +8,7 @@ __version__ = "0.1.0"
 
 def __getattr__(name):  # import Taichi only when the API is used
     if name == "Simulation":
-        from .api import Simulation
+        from tisph.api import Simulation
 
         return Simulation
     raise AttributeError(name)

@@ -8,7 +8,7 @@
 """
 from __future__ import annotations
 
-from .run import RunRequest, make_solver, prepare
+from tisph.app.run import RunRequest, make_solver, prepare
 
 
 class Simulation:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .options import RESUMABLE
-from .params import InputError, parse_assignments
-from .presets import presets_table
-from .scenes import SCENES
+from tisph.app.options import RESUMABLE
+from tisph.model.params import InputError, parse_assignments
+from tisph.scenes import SCENES
+from tisph.scenes.presets import presets_table
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -113,7 +113,7 @@ def main(argv=None) -> int:
                          help="rewrite sweep.csv, sweep.json and map.png from the case folders; run nothing")
     args = parser.parse_args(argv)
     if args.command == "sweep":
-        from .sweep import sweep
+        from tisph.studies.sweep import sweep
 
         try:
             return sweep(args.spec, args.out, args.workers, args.threads_per_case, args.scheduler,
@@ -125,14 +125,14 @@ def main(argv=None) -> int:
         print(scenes_table())
         return 0
     if args.command == "validate":
-        from .validate import validate
+        from tisph.studies.validate import validate
 
         try:
             return validate(args.quick, args.only, args.out, args.jobs, args.reuse)
         except InputError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2
-    from .run import RunRequest, run
+    from tisph.app.run import RunRequest, run
 
     try:
         overrides = parse_assignments(args.set)
@@ -148,5 +148,8 @@ def main(argv=None) -> int:
                      arrows=args.arrows, live=args.live, gui=args.gui, gui_frames=args.gui_frames,
                      checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds,
                      resume=args.resume)
-    code, _ = run(req)
+    window = None
+    if args.gui:
+        from tisph.windows.session import interactive as window
+    code, _ = run(req, window)
     return code

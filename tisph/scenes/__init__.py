@@ -1,9 +1,9 @@
 """The scene registry: `SCENES[name]` is a Scene instance."""
-from .couette import Couette
-from .drops import OscillatingDrop, StaticDrop
-from .shear_drop import ShearDrop
-from .soluble_drop import SolubleDrop
-from .surfactant_drop import SurfactantDiffusion
+from tisph.scenes.couette import Couette
+from tisph.scenes.drops import OscillatingDrop, StaticDrop
+from tisph.scenes.shear_drop import ShearDrop
+from tisph.scenes.soluble_drop import SolubleDrop
+from tisph.scenes.surfactant_drop import SurfactantDiffusion
 
 SCENES = {scene.name: scene for scene in (Couette(), ShearDrop(), StaticDrop(), OscillatingDrop(),
                                           SurfactantDiffusion(), SolubleDrop())}

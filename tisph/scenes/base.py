@@ -5,10 +5,10 @@ import math
 
 import numpy as np
 
-from ..kernel import KERNELS, SUPPORT_FACTOR
-from ..model import FLUID, WALL, Setup, lattice, wall_layers
-from ..numerics import DENSITY_VARIATION, STEP_FACTOR_DEFAULT, STEP_FACTOR_MAX
-from ..params import InputError, Param, ParamSet
+from tisph.model.kernels import KERNELS, SUPPORT_FACTOR
+from tisph.model.numerics import DENSITY_VARIATION, STEP_FACTOR_DEFAULT, STEP_FACTOR_MAX
+from tisph.model.params import InputError, Param, ParamSet
+from tisph.model.setup import FLUID, WALL, Setup, lattice, wall_layers
 
 LIMIT_NAMES = {"cfl": "the CFL limit 0.25 h/(c + |v|max)", "viscous": "the viscous limit 0.125 h^2/nu",
                "capillary": "the surface-tension limit", "surfactant": "the surfactant sub-step limit"}

@@ -8,9 +8,9 @@ Units: the reference length is R = 1 as in the drop scenes, shear rate G = 2U/Lz
 """
 import numpy as np
 
-from ..model import FLUID, Phase, Setup
-from ..params import Param
-from .base import (
+from tisph.model.params import Param
+from tisph.model.setup import FLUID, Phase, Setup
+from tisph.scenes.base import (
     Y_BOUNDARY,
     Scene,
     box_bounds,

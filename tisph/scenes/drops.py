@@ -13,10 +13,10 @@ import math
 
 import numpy as np
 
-from .. import diagnostics, regime
-from ..model import DROP, FLUID, Phase, Setup
-from ..params import InputError, Param
-from .base import Scene, check_resolution, fill_box, lattice_count, support_in_dx, with_numerics
+from tisph.analysis import diagnostics, regime
+from tisph.model.params import InputError, Param
+from tisph.model.setup import DROP, FLUID, Phase, Setup
+from tisph.scenes.base import Scene, check_resolution, fill_box, lattice_count, support_in_dx, with_numerics
 
 
 def rest_params(La: float = 100.0, box: float = 4.0) -> tuple:
@@ -92,7 +92,7 @@ def capillary_mode_2d(n, rho_d, rho_b, eta_d, eta_b) -> complex:
 
 def drop_columns(sim, snap: dict, previous: dict | None = None) -> dict:
     """Deformation (second moments, boundary cross-check), volume, fragments and droplet splits of phase 1
-    (tisph/regime.py; ``previous``: the snapshot of the previous row, None at the first); with surfactant
+    (tisph/analysis/regime.py; ``previous``: the snapshot of the previous row, None at the first); with surfactant
     also `surfactant_shed`, the share of m_s that left with the smaller fragments (tip streaming)."""
     drop = (snap["kind"] == FLUID) & (snap["phase"] == DROP)
     period, dx = sim.grid.length[0], sim.setup.dx

@@ -7,10 +7,10 @@ half_y (3D): only y >= 0 is simulated, with symmetry planes at y = 0 and y = Ly/
 """
 import numpy as np
 
-from .. import regime
-from ..model import FLUID, Phase, Setup
-from ..params import InputError, Param
-from .base import (
+from tisph.analysis import regime
+from tisph.model.params import InputError, Param
+from tisph.model.setup import FLUID, Phase, Setup
+from tisph.scenes.base import (
     Y_BOUNDARY,
     Scene,
     box_bounds,
@@ -21,8 +21,8 @@ from .base import (
     wall_layer_count,
     with_numerics,
 )
-from .drops import drop_columns
-from .surfactant_params import SOLUBLE_PARAMS, SURFACTANT_PARAMS, surfactant_model
+from tisph.scenes.drops import drop_columns
+from tisph.scenes.surfactant_params import SOLUBLE_PARAMS, SURFACTANT_PARAMS, surfactant_model
 
 DROP_PARAMS = (
     Param("Ca", 0.2, "-", "capillary number G eta R / alpha (P12)", 0.01, 5.0, live=True),
@@ -107,7 +107,7 @@ class ShearDrop(Scene):
         last = history[-1]
         out = {k: last[k] for k in ("D", "angle_deg", "D_iface", "n_fragments", "largest_fraction", "n_droplets",
                                     "regime") if k in last}
-        out["splits"] = regime.confirmed_splits(history)  # persistent splits of each kind (tisph/regime.py)
+        out["splits"] = regime.confirmed_splits(history)  # persistent splits of each kind (tisph/analysis/regime.py)
         if "surfactant_mass" in last:
             out["surfactant_mass_rel_drift"] = last["surfactant_mass"] / history[0]["surfactant_mass"] - 1.0
             out["gamma_max"], out["gamma_max_smooth"] = last["gamma_max"], last["gamma_max_smooth"]

@@ -18,14 +18,14 @@ import numpy as np
 from scipy import special
 from scipy.integrate import solve_ivp
 
-from .. import diagnostics
-from ..model import DROP, FLUID
-from ..params import InputError, Param
-from ..soluble import CARRIERS
-from ..surfactant import SurfactantModel
-from .base import with_numerics
-from .drops import DropAtRest, rest_params
-from .surfactant_params import SOLUBLE_PARAMS, soluble_model
+from tisph.analysis import diagnostics
+from tisph.model.params import InputError, Param
+from tisph.model.setup import DROP, FLUID
+from tisph.model.soluble import CARRIERS
+from tisph.model.surfactant import SurfactantModel
+from tisph.scenes.base import with_numerics
+from tisph.scenes.drops import DropAtRest, rest_params
+from tisph.scenes.surfactant_params import SOLUBLE_PARAMS, soluble_model
 
 SOLUBLE = {p.name: p for p in SOLUBLE_PARAMS}
 

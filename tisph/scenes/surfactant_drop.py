@@ -6,12 +6,12 @@ no Marangoni flow disturbs the pure diffusion. Time unit: D_s = 1/Pe_s with G = 
 """
 import numpy as np
 
-from .. import diagnostics
-from ..model import FLUID
-from ..params import Param
-from ..surfactant import SurfactantModel
-from .base import with_numerics
-from .drops import DropAtRest, rest_params
+from tisph.analysis import diagnostics
+from tisph.model.params import Param
+from tisph.model.setup import FLUID
+from tisph.model.surfactant import SurfactantModel
+from tisph.scenes.base import with_numerics
+from tisph.scenes.drops import DropAtRest, rest_params
 
 
 def mode_shape(x, mode: int) -> np.ndarray:

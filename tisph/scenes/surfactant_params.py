@@ -17,9 +17,9 @@ number k_a C_eq / k_d = x / (1 - x) follows.
 """
 import math
 
-from ..params import InputError, Param
-from ..soluble import CARRIER_PHASES, CARRIERS, SolubleModel
-from ..surfactant import ISOTHERMS, SurfactantModel
+from tisph.model.params import InputError, Param
+from tisph.model.soluble import CARRIER_PHASES, CARRIERS, SolubleModel
+from tisph.model.surfactant import ISOTHERMS, SurfactantModel
 
 SURFACTANT_PARAMS = (
     Param("gamma0", 0.0, "-", "initial uniform surfactant concentration (0: clean interface)", 0.0, 10.0),

@@ -1,0 +1,2 @@
+"""Measurements on snapshots and theory, in numpy: drop diagnostics, the regime rule, small-deformation
+theory. Imports only tisph.model."""
