@@ -1,6 +1,6 @@
 """Memory check before anything is allocated: estimate what a run needs and refuse one that cannot fit.
 
-run.py prepare() calls check_memory() after the parameters are resolved and before scene.build(): at
+tisph/app/run.py prepare() calls check_memory() after the parameters are resolved and before scene.build(): at
 --res 400 in 3D the lattice alone is 8e9 particles, and numpy would die with a MemoryError traceback (or the
 machine would swap) long before the first step. A run whose estimate exceeds LIMIT (90 %) of the available
 memory is refused with one line (InputError: exit code 2, nothing written).
@@ -11,12 +11,13 @@ build() creates them, without building anything (tests/test_memory.py checks it 
 Bytes per particle: TABLE, one row per group of per-particle arrays, "fields" (Taichi fields: packed, exactly
 n entries each) or "host" (numpy). d is the dimension; unit "real" is the solver's precision (4 bytes with
 --precision f32, 8 with f64), "i32" 4 bytes, "f64" 8 bytes (numpy float64 / int64, whatever the precision).
-Count "capacity" is the neighbour row capacity row_capacity(dim, support, dx) of neighbors.py (72 in 2D, 242
+Count "capacity" is the neighbour row capacity row_capacity(dim, support, dx) of tisph/sph/neighbors.py (72 in 2D, 242
 in 3D for the quintic kernel at h = dx): the n x capacity int32 `entries` table dominates (1 kB of the 1.7 kB
 per particle in 3D at f64). Count "cells" is the cell tables, 2 int32 per grid cell: a cell is at least
 1/CELLS_PER_SUPPORT of a support wide, so there are at most (CELLS_PER_SUPPORT dx / support)^d cells per
 particle, doubled for the empty margin the grid keeps beyond the wall layers. Rows "st" exist only with
-surface tension (interface.py), "sf" only with surfactant (surfactant.py): Scene.interface_options says which.
+surface tension (tisph/sph/interface.py), "sf" only with surfactant (tisph/sph/surfactant.py):
+Scene.interface_options says which.
 The host rows: the Setup the scene builds (kept for the whole run), Solver._load's staging copy, two snapshots
 (the runner keeps the last good one while it takes the next) and the scene diagnostics' temporaries at an
 output. tests/test_memory.py checks the fields rows against the fields of real Solvers. Per-phase and 0-D
@@ -54,29 +55,29 @@ PRECISION_BYTES = {"f32": 4, "f64": 8}
 # memory, with ("" always, "st" surface tension, "sf" surfactant), unit, count per particle ((a, b): a + b d
 # numbers; "capacity", "cells": see the docstring), arrays (where they are allocated)
 TABLE = (
-    ("fields", "", "real", (0, 4), "x, v, acc, v_visc (solver.py _allocate)"),
-    ("fields", "", "real", (3, 0), "rho, vol, p (solver.py _allocate)"),
-    ("fields", "", "i32", (3, 0), "phase, kind, pid (solver.py _allocate)"),
-    ("fields", "", "real", (0, 3), "scratch copies of x, v, acc for the cell sort (neighbors.py register)"),
-    ("fields", "", "i32", (3, 0), "scratch copies of phase, kind, pid (neighbors.py register)"),
-    ("fields", "", "i32", (4, 0), "cell_of, perm, unranked, count (neighbors.py NeighbourGrid)"),
-    ("fields", "", "real", (1, 0), "kernel_sum (neighbors.py NeighbourGrid)"),
-    ("fields", "", "i32", "capacity", "entries: n x capacity neighbour codes (neighbors.py NeighbourGrid)"),
-    ("fields", "", "i32", "cells", "cell_count, cell_start (neighbors.py NeighbourGrid)"),
-    ("fields", "st", "real", (2, 2), "grad_c, normal, area, curvature (interface.py)"),
-    ("fields", "st", "i32", (2, 0), "has_normal, members (interface.py)"),
-    ("fields", "st", "i32", (1, 0), "near: particles with another phase in reach (neighbors.py NeighbourGrid)"),
+    ("fields", "", "real", (0, 4), "x, v, acc, v_visc (sph/solver.py _allocate)"),
+    ("fields", "", "real", (3, 0), "rho, vol, p (sph/solver.py _allocate)"),
+    ("fields", "", "i32", (3, 0), "phase, kind, pid (sph/solver.py _allocate)"),
+    ("fields", "", "real", (0, 3), "scratch copies of x, v, acc for the cell sort (sph/neighbors.py register)"),
+    ("fields", "", "i32", (3, 0), "scratch copies of phase, kind, pid (sph/neighbors.py register)"),
+    ("fields", "", "i32", (4, 0), "cell_of, perm, unranked, count (sph/neighbors.py NeighbourGrid)"),
+    ("fields", "", "real", (1, 0), "kernel_sum (sph/neighbors.py NeighbourGrid)"),
+    ("fields", "", "i32", "capacity", "entries: n x capacity neighbour codes (sph/neighbors.py NeighbourGrid)"),
+    ("fields", "", "i32", "cells", "cell_count, cell_start (sph/neighbors.py NeighbourGrid)"),
+    ("fields", "st", "real", (2, 2), "grad_c, normal, area, curvature (sph/interface.py)"),
+    ("fields", "st", "i32", (2, 0), "has_normal, members (sph/interface.py)"),
+    ("fields", "st", "i32", (1, 0), "near: particles with another phase in reach (sph/neighbors.py)"),
     ("fields", "sf", "real", (8, 1), "mass, rate, gamma, alpha, tau, outflow, limiter, share, grad_gamma "
-                                     "(surfactant.py)"),
-    ("fields", "sf", "real", (1, 0), "scratch copy of the surfactant mass (neighbors.py register)"),
-    ("fields", "sb", "real", (8, 0), "mass, conc, rate, ads_out, limiter, weight, adsorb, desorb (soluble.py)"),
-    ("fields", "sb", "i32", (3, 0), "code, paired, partners (soluble.py)"),
-    ("fields", "sb", "real", (1, 0), "scratch copy of the bulk surfactant mass (neighbors.py register)"),
-    ("host", "", "f64", (2, 2), "Setup.x, Setup.v (float64), Setup.phase, Setup.kind (int64) (scenes, model.py)"),
-    ("host", "", "f64", (0, 1), "from_numpy staging: one (n, d) float64 copy at a time (solver.py _load)"),
+                                     "(sph/surfactant.py)"),
+    ("fields", "sf", "real", (1, 0), "scratch copy of the surfactant mass (sph/neighbors.py register)"),
+    ("fields", "sb", "real", (8, 0), "mass, conc, rate, ads_out, limiter, weight, adsorb, desorb (sph/soluble.py)"),
+    ("fields", "sb", "i32", (3, 0), "code, paired, partners (sph/soluble.py)"),
+    ("fields", "sb", "real", (1, 0), "scratch copy of the bulk surfactant mass (sph/neighbors.py register)"),
+    ("host", "", "f64", (2, 2), "Setup.x, Setup.v (float64), Setup.phase, Setup.kind (int64) (model/setup.py)"),
+    ("host", "", "f64", (0, 1), "from_numpy staging: one (n, d) float64 copy at a time (sph/solver.py _load)"),
     ("host", "sf", "f64", (1, 0), "initial Gamma per particle (Setup.initial_gamma)"),
     ("host", "sb", "f64", (1, 0), "initial C per particle (Setup.initial_concentration)"),
-    ("host", "", "real", (6, 6), "2 snapshots: x, v, acc, rho, p, vol (solver.py snapshot)"),
+    ("host", "", "real", (6, 6), "2 snapshots: x, v, acc, rho, p, vol (sph/solver.py snapshot)"),
     ("host", "", "i32", (4, 0), "2 snapshots: phase, kind"),
     ("host", "st", "real", (4, 2), "2 snapshots: normal, curvature, area"),
     ("host", "st", "i32", (2, 0), "2 snapshots: has_normal"),

@@ -1,6 +1,6 @@
 """The run options (RunRequest fields) by what a resume and a live edit may do with them, declared once.
 
-STRUCTURAL  fix a run's geometry and compiled kernels: never changed live (live.py), never given again with
+STRUCTURAL  fix a run's geometry and compiled kernels: never changed live (tisph/app/live.py), never given again with
             --resume (the resumed run takes them from its config.json);
 SAVED       the output options kept in config.json "options", which --resume restores;
 RESUMABLE   what --resume may give again (all other run options are refused with it: cli.py).

@@ -3,8 +3,9 @@
 Files in the output directory: config.json (all parameters, physical and derived), diagnostics.csv (one row
 per output interval), summary.json (counts, timings, status, final metrics), and on a numerical failure
 state_last_good.npz (the last state that passed the checks). With RunRequest.frames > 0: frames/*.png,
-movie.mp4 (and movie.gif), or vtk/*.vtp with particles.pvd (see movie.py). checkpoint.npz (see checkpoint.py)
-every --checkpoint-every steps / --checkpoint-seconds seconds, at the end of such a run, and on SIGINT/SIGTERM.
+movie.mp4 (and movie.gif), or vtk/*.vtp with particles.pvd (see tisph/output/movie.py). checkpoint.npz (see
+tisph/io/checkpoint.py) every --checkpoint-every steps / --checkpoint-seconds seconds, at the end of such a run,
+and on SIGINT/SIGTERM.
 
 Exit codes: 0 finished, or interrupted by SIGINT/SIGTERM after writing a checkpoint (summary.json status
 'interrupted'; continue with --resume DIR); 2 bad input (nothing written); 3 numerical failure; 4 --resume DIR
@@ -59,7 +60,7 @@ class RunRequest:
     gif: bool = False
     arrows: bool = False  # velocity arrows on the frames
     live: str | None = None  # TOML file of live parameters, re-read while running
-    gui: bool = False  # the live window (gui.py; 3D: window3d.py) with sliders for the live parameters
+    gui: bool = False  # the live window (tisph/windows/) with sliders for the live parameters
     gui_frames: int | None = None  # close the window after this many frames, saving the last as window.png
     checkpoint_every: int | None = None  # steps between checkpoints
     checkpoint_seconds: float | None = None  # wall-clock seconds between checkpoints

@@ -14,7 +14,7 @@
   viscous one) bounds only the surfactant update, which runs ceil(dt / (dt_factor f_surf dt_s)) sub-steps per
   fluid step on that step's geometry (f_surf = `surfactant_factor`). At very low Pe_s it is far below the
   fluid step (Pe_s = 0.2, Re = 1: 5x below the viscous limit), and a sub-step costs a fraction of a fluid step.
-- Soluble surfactant (soluble.py) adds two limits to the sub-steps: bulk diffusion, half the positivity limit
+- Soluble surfactant (tisph/sph/soluble.py) adds two limits to the sub-steps: bulk diffusion, half the positivity limit
   of its pair form, dt 2 D_b sum_j V_j |F_ij| <= 1, on the lattice (Kernel.lattice_pair_sum), so C stays >= 0
   for local volume sums up to twice the lattice's; and the exchange (SXT), 1 / (k_a C_eq + k_d + k_a (Gamma_inf
   - Gamma0) L), beyond which an explicit step overshoots the Langmuir equilibrium it relaxes to. The first two
@@ -136,7 +136,7 @@ def soluble_dts(setup: Setup, h: float) -> tuple[float, float]:
 
 # Each time-step limit's own safety factor (DT, the scene parameter `<limit>_factor`): its default, and the
 # largest factor benchmarks/dt_limits.py finds stable and accurate (benchmarks/results/dt_limits.json), which
-# the factor times dt_factor may not exceed (scenes/base.py check_step_factors).
+# the factor times dt_factor may not exceed (tisph/scenes/base.py check_step_factors).
 STEP_FACTOR_DEFAULT = {"cfl": 3.0, "viscous": 2.0, "capillary": 1.5, "surfactant": 3.0}  # benchmarks/step_front.py
 STEP_FACTOR_MAX = {"cfl": 8.0, "viscous": 3.0, "capillary": 2.0, "surfactant": 4.0}
 LIMITS = tuple(STEP_FACTOR_MAX)

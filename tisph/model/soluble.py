@@ -75,7 +75,7 @@ def lattice_carrier_sum(dim: int, h: float, dx: float, kernel: str = "quintic", 
     """L = max over carriers j of sum_i A_i W_ij / S_i (i over the interface particles in reach, j itself
     included if it has a normal; SXT), on the full lattice of spacing dx cut by a flat interface between phase
     0 and phase 1, the largest over lattice_orientations. Everything as the code computes it: V = 1/sum W (P7),
-    grad c with the density-weighted c~_ij and the normal threshold (CG, interface.py), S_i = sum_j W_ij V_j
+    grad c with the density-weighted c~_ij and the normal threshold (CG, tisph/sph/interface.py), S_i = sum_j W_ij V_j
     over the carriers (SX). A tilted plane cuts the lattice in steps, and a carrier at a step's corner sees
     more interface than one on a plane along an axis (2D quintic, h = dx: L dx = 0.826 along an axis, 1.10
     at the steps). 1/length: the carrier's exchange rate is k_a (Gamma_inf - Gamma) L."""

@@ -14,7 +14,7 @@ LIMIT_NAMES = {"cfl": "the CFL limit 0.25 h/(c + |v|max)", "viscous": "the visco
                "capillary": "the surface-tension limit", "surfactant": "the surfactant sub-step limit"}
 NUMERICAL = (
     Param("h_factor", 1.0, "-", "smoothing length h / particle spacing dx", 1.0, 2.0),
-    Param("kernel", "quintic", "-", "smoothing kernel (kernel.py): the paper's quintic spline (support 3h) or "
+    Param("kernel", "quintic", "-", "smoothing kernel (model/kernels.py): the paper's quintic spline (support 3h) or "
           "Wendland C2 / C4 (support 2h: at h_factor 1.5 they reach as far as the quintic at 1)", choices=KERNELS),
     Param("dt_factor", 1.0, "-", "common safety factor on the adaptive time step (times each limit's own)", 0.05,
           1.5),
@@ -23,7 +23,7 @@ NUMERICAL = (
     Param("density_variation", DENSITY_VARIATION, "-", "admissible density variation delta of the sound-speed "
           "analysis", 0.001, 0.05),
     Param("density_error_bound", 0.1, "-", "stop (exit 3) when |rho/rho0 - 1| exceeds this", 0.01, 0.5),
-    Param("curvature", "tangential", "-", "curvature normalisation (interface.py): tangential second moment or "
+    Param("curvature", "tangential", "-", "curvature normalisation (sph/interface.py): tangential second moment or "
           "the paper's reproducing divergence", choices=("tangential", "reproducing")),
 )
 
@@ -65,7 +65,7 @@ class Scene:
         raise NotImplementedError
 
     def estimate_particles(self, values: dict, dim: int, res: float) -> int:
-        """The number of particles build() creates, from the geometry alone (no arrays; memory.py checks it
+        """The number of particles build() creates, from the geometry alone (no arrays; tisph/app/memory.py checks it
         before building): the lattice of box_bounds with wall_layer_count layers at both z ends. Scenes with
         another box override it."""
         lo, hi = box_bounds(values, dim)

@@ -3,7 +3,7 @@
 Paper section IV: Figs. 1-3 (Ca = 0.2, Re = 1, lambda = 1, box 8R x 4R x 4R, clean and with Gamma0 = 1,
 Pe_s = 10, beta = 1/3, alpha_hat = 1.5 alpha0), surface dilution at very low Pe_s (described, not shown),
 Figs. 4-6 (Ca = 0.4 in the 18R box, clean and Pe_s = 1), Fig. 7 (tip streaming, Pe_s = 100, T = 11); and
-fig7-soluble, beyond the paper: Fig. 7 with a soluble surfactant (soluble.py).
+fig7-soluble, beyond the paper: Fig. 7 with a soluble surfactant (tisph/sph/soluble.py).
 User --set values override a preset's.
 """
 from dataclasses import dataclass, field

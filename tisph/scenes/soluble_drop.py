@@ -1,4 +1,4 @@
-"""Soluble surfactant on a drop at rest: exchange kinetics and bulk diffusion (soluble.py; docs/equations.md, A).
+"""Soluble surfactant on a drop at rest: exchange kinetics and bulk diffusion (sph/soluble.py; docs/equations.md, A).
 
 beta = 0, so alpha stays uniform and no Marangoni flow disturbs the transport; the drop only sits. Units R = 1,
 alpha = 1 (La sets the viscosity); the surfactant numbers are those of surfactant_params.py (Bi = k_d in
@@ -51,7 +51,7 @@ def well_mixed_kinetics(model, surface_mass, bulk_mass, area, volume, t):
 
 class SolubleDrop(DropAtRest):
     name = "soluble_drop"
-    help = "soluble surfactant on a drop at rest: Langmuir exchange kinetics and bulk diffusion (soluble.py)"
+    help = "soluble surfactant on a drop at rest: Langmuir exchange kinetics and bulk diffusion (tisph/sph/soluble.py)"
     default_res = 10
     default_t_end = 2.0
     params = with_numerics(

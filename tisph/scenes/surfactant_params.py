@@ -5,7 +5,7 @@ then needs alpha_hat/alpha0 = 1/(1 - beta Gamma0) (paper: beta = 1/3, Gamma0 = 1
 an inconsistent pair is rejected. The Langmuir isotherm alpha = alpha_hat [1 + E ln(1 - Gamma/Gamma_inf)] takes
 its elasticity E from alpha_hat_ratio, Gamma0 and Gamma_inf.
 
-A soluble surfactant (soluble_in != none; soluble.py, SB, SX) starts in Langmuir equilibrium: Gamma0 on the
+A soluble surfactant (soluble_in != none; tisph/sph/soluble.py, SB, SX) starts in Langmuir equilibrium: Gamma0 on the
 interface, C_eq = Gamma0 / (h_a R) in the carrier phase(s), with the dimensionless numbers (G = R = 1)
   Pe_b = G R^2 / D_b                   bulk Peclet number,
   Bi = k_d / G                         Biot number: desorption rate against the shear rate,

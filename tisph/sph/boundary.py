@@ -1,7 +1,7 @@
 """Boundaries of the shear box: periodic wrap, symmetry planes, moving no-slip walls.
 
-- Periodic axes: positions wrapped into [lo, hi); pairs use the minimum image (neighbors.py).
-- Mirror axis (y in 3D): neighbours are also seen mirrored in the planes (neighbors.py); a particle that
+- Periodic axes: positions wrapped into [lo, hi); pairs use the minimum image (tisph/sph/neighbors.py).
+- Mirror axis (y in 3D): neighbours are also seen mirrored in the planes (tisph/sph/neighbors.py); a particle that
   crosses a plane is reflected back with its normal velocity reversed.
 - Walls at z = +-Lz/2: dummy particles with the generalised wall condition of Adami, Hu & Adams 2012
   (JCP 231, eqs. 22, 23, 27): p_w = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f r_wf W_wf] / sum_f W_wf with
@@ -45,7 +45,7 @@ class ShearBox:
     @ti.kernel
     def walls(self):
         """Extrapolated pressure, density, volume and no-slip velocity of every dummy particle; the fluid's
-        own velocity into v_visc for the others (fluid.py viscous_velocity)."""
+        own velocity into v_visc for the others (tisph/sph/fluid.py viscous_velocity)."""
         self.walls_pass()
 
     @ti.func

@@ -4,8 +4,8 @@
 (P3) p_i = p0 (rho_i / rho0_i)^gamma + b
 (P8) dv_i/dt = -1/m_i sum_j (V_i^2 + V_j^2) (rho_j p_i + rho_i p_j)/(rho_i + rho_j) grad W_ij
 (P9) dv_i/dt = +1/m_i sum_j (V_i^2 + V_j^2) 2 eta_i eta_j/(eta_i + eta_j) (v_i - v_j)/r_ij dW/dr
-Wall (dummy) particles enter with the pressure, density and velocity of boundary.py. With a soluble
-surfactant the force pass also sums the bulk diffusion terms (soluble.py, SB), which need the same F_ij.
+Wall (dummy) particles enter with the pressure, density and velocity of tisph/sph/boundary.py. With a soluble
+surfactant the force pass also sums the bulk diffusion terms (tisph/sph/soluble.py, SB), which need the same F_ij.
 """
 import taichi as ti
 

@@ -14,9 +14,9 @@
   (paper IV.A: symmetric planes in y). The row capacity is derived from the lattice neighbour count with a
   factor of two; a row that would overflow stops the run loudly (`NeighbourOverflow`), it never drops one.
 - The same pass sums the kernel over each fluid particle's list, sum_j W_ij + W(0) (the number density of
-  (P7) in fluid.py), when the grid is given the kernel: the candidates' distances are at hand there. Given
+  (P7) in tisph/sph/fluid.py), when the grid is given the kernel: the candidates' distances are at hand there. Given
   a colour field (the phase), it also compacts the fluid particles that have a fluid neighbour of another
-  colour into `near` (the only ones with a nonzero colour gradient, interface.py).
+  colour into `near` (the only ones with a nonzero colour gradient, tisph/sph/interface.py).
 """
 
 import math

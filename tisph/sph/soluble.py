@@ -8,7 +8,7 @@ Adams 2010, JCP 229:1909 treat adsorption).
   antisymmetric in i <-> j, so it conserves sum m_b; no pair crosses the interface or touches a wall (no flux
   there but the exchange). An explicit step of this graph Laplacian keeps C >= 0 while
   dt 2 D_b sum_j V_j |F_ij| <= 1 (numerics.soluble_dts takes half of that on the lattice). The first
-  sub-step's terms are summed in the fluid force pass (fluid.py), which has F_ij at hand; later sub-steps
+  sub-step's terms are summed in the fluid force pass (tisph/sph/fluid.py), which has F_ij at hand; later sub-steps
   run diffusion_pass with the same terms in the same order.
 - Exchange (SX), Langmuir kinetics j = k_a C_s (Gamma_inf - Gamma) - k_d Gamma per unit area, pair by pair
   between an interface particle i and each carrier particle j in reach (and i itself if it is a carrier),
@@ -17,7 +17,7 @@ Adams 2010, JCP 229:1909 treat adsorption).
   so sum_j f_ij = A_i j_i with C_s,i = sum_j w_ij C_j, the kernel average of the bulk next to the interface.
   Adsorption stops at saturation (Gamma_i >= Gamma_inf); k_d m_s,i = k_d Gamma_i A_i. Each pair term is added
   to one side and taken from the other with the same value, so sum m_b + sum m_s is conserved to round-off.
-- Positivity (flux-corrected transport on the net pair flux, as FL in surfactant.py): f_ij > 0 is paid by
+- Positivity (flux-corrected transport on the net pair flux, as FL in tisph/sph/surfactant.py): f_ij > 0 is paid by
   carrier j and scaled by its limiter psi_j (the share of its outflow sum_i max(f_ij, 0) that m_b,j plus this
   step's diffusion can pay), f_ij < 0 by interface particle i and scaled by its surface limiter, whose
   outflow includes sum_j max(-f_ij, 0). Both scalings keep the pair conservative; near equilibrium the net
@@ -140,7 +140,7 @@ class BulkTerms:
     @ti.func
     def diffusion_rate(self, i, terms):
         """dm_b,i/dt of (SB) from the sum of i's diffusion terms: 2 D_b V_i sum_j V_j (C_i - C_j) F_ij. The
-        fluid's force pass adds the terms in its own pair loop (fluid.py), which has F_ij at hand: the first
+        fluid's force pass adds the terms in its own pair loop (tisph/sph/fluid.py), which has F_ij at hand: the first
         sub-step's diffusion costs no pass of its own."""
         return 2.0 * self.coef[None].D_b * self.s.vol[i] * terms
 

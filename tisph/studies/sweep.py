@@ -1,6 +1,6 @@
 """`python -m tisph sweep SPEC.toml`: a parameter map, each case an ordinary run directory.
 
-The cases of the spec (sweep_spec.py) run as `python -m tisph run ... --out OUT/cases/NAME --no-render
+The cases of the spec (tisph/studies/sweep_spec.py) run as `python -m tisph run ... --out OUT/cases/NAME --no-render
 --quiet --checkpoint-seconds S`, either on a local pool (`--workers` cases at a time) or as tasks on an
 existing Dask cluster (`--scheduler ADDRESS`), each on `--threads-per-case` Taichi CPU threads. Then the
 table OUT/sweep.csv and OUT/sweep.json (one row per case, read from its summary.json) and the regime map
@@ -16,7 +16,7 @@ exclusive lock on the folder's .lock for as long as its run lives (the run inher
 attempt at the same case, e.g. Dask's rerun of a task whose worker was lost while that worker's run goes on,
 waits for the first and then takes its result. A spec that gives an existing folder another meaning is
 refused before anything runs. The spec is checked without building any particle and without the memory
-check (sweep_spec.py): those are each case's run's, on the machine that runs it.
+check (tisph/studies/sweep_spec.py): those are each case's run's, on the machine that runs it.
 
 A row of a case that failed numerically (exit code 3) keeps what its diagnostics.csv had reached before the
 failure: the regime of its last row and the other table columns of that row, which summary.json has only for

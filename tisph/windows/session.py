@@ -1,5 +1,5 @@
 """The live windows' session: a run you watch and steer. `run --gui` opens the 2D window (window2d.py,
-ti.GUI) or the 3D one (window3d.py, ti.ui GGUI); Session drives either between the solver's steps, and
+ti.GUI) or the 3D one (tisph/windows/window3d.py, ti.ui GGUI); Session drives either between the solver's steps, and
 interactive runs the window's runs. Keys: controls.KEYS_HELP. Each run the window shows is an ordinary run
 directory (diagnostics.csv, summary.json, ...): r starts the run again with the parameters as they are now
 (same folder), 1/2/3 start a preset in the folder OUT-PRESET; a run the window closes ends with status
