@@ -30,5 +30,5 @@ def test_lattice_density(ti_cpu, dim, h_factor, n_side):
     # V_i = 1 / sum_j W_ij = m_i / rho_i, and the volumes tile the unit box to the same 0.1 %
     np.testing.assert_allclose(snap["vol"], rho0 * setup.dx**dim / snap["rho"], rtol=1e-12)
     assert snap["vol"].sum() == pytest.approx(1.0, rel=1e-3)
-    # one reference pressure for all phases (numerics.py): the two phases are at the same pressure
+    # one reference pressure for all phases (tisph/model/numerics.py): the two phases are at the same pressure
     assert np.ptp(snap["p"]) < 1e-12 * snap["p"].max()

@@ -1,4 +1,4 @@
-"""Surface tension (interface.py, paper P10): curvature operators, drop curvature, Laplace jump, momentum.
+"""Surface tension (tisph/sph/interface.py, paper P10): curvature operators, drop curvature, Laplace jump, momentum.
 
 Set-ups: a drop of radius R = 1 centred in a fully periodic box of side 3 (builders.periodic_box), or the
 static_drop scene through the runner. Tolerances are measured values with a modest margin; each test

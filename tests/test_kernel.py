@@ -1,4 +1,4 @@
-"""Kernels (kernel.py: quintic spline, Wendland C2, C4): normalisation, support, monotonicity, gradient sign,
+"""Kernels (tisph/sph/kernel.py: quintic spline, Wendland C2, C4): normalisation, support, monotonicity, gradient sign,
 Taichi == numpy == finite differences."""
 import math
 
@@ -87,7 +87,7 @@ def test_taichi_matches_numpy_and_finite_differences(ti_cpu, name, dim):
 @pytest.mark.parametrize("name", KERNELS)
 @pytest.mark.parametrize("dim", [2, 3])
 def test_gradient_formula_and_sign(ti_cpu, name, dim):
-    """grad_i W_ij = r_ij/|r_ij| dW/dr with r_ij = x_i - x_j (as fluid.py uses it): checked against a
+    """grad_i W_ij = r_ij/|r_ij| dW/dr with r_ij = x_i - x_j (as tisph/sph/fluid.py uses it): checked against a
     finite-difference gradient of W(|x_i - x_j|) in x_i. It points from x_i towards x_j (dW/dr < 0)."""
     rng = np.random.default_rng(1)
     kern = Kernel(dim, H, name)

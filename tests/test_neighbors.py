@@ -1,4 +1,4 @@
-"""Neighbour search (neighbors.py) against numpy brute force on random particles.
+"""Neighbour search (tisph/sph/neighbors.py) against numpy brute force on random particles.
 
 A pair (i, j, image) is expected iff |x_i - x_j'| < support, where x_j' is x_j itself (image 0, minimum
 image on periodic axes, j != i) or x_j mirrored in the lower (image 1) / upper (image 2) plane of the

@@ -87,7 +87,7 @@ def test_equilibrium_stays(ti_cpu):
 def test_well_mixed_kinetics_follow_the_ode(ti_cpu, dim, res, t_end):
     """The drop carries the bulk (Pe_b = 0.1: diffusion across it ~150x faster than the exchange), starting
     clean (C = 0) with Gamma0 = 1 on the interface: the interface desorbs. Mean Gamma follows the well-mixed
-    Langmuir ODE (scenes/soluble_drop.py) within 3 % of the change it predicts, and ends within 0.3 % of it.
+    Langmuir ODE (tisph/scenes/soluble_drop.py) within 3 % of the change it predicts, and ends within 0.3 % of it.
     Measured 2D res 8: see the print (final error 8e-4 of Gamma at t = 1)."""
     *_, history, out = run_scene({"bulk_start": 0.0, "Pe_b": 0.1}, dim, res, t_end)
     print(f"{dim}D: max error {out['kinetics_max_error']:.3g} of a change {out['kinetics_change']:.3g}; final "
@@ -244,7 +244,7 @@ def test_limiters_keep_c_and_gamma_non_negative(ti_cpu):
     """A hungry interface on a thin bulk: adsorption depth 100 (C_eq = 0.01, k_a = 50 Bi), Bi = 20, the drop's
     bulk starting at 5 C_eq, Pe_b = 0.1. At the derived sub-step the interface takes up the excess without a
     cycle: by t = 0.03 mean Gamma is within 0.3 % of the Langmuir equilibrium of the total mass (the end state
-    of the well-mixed ODE, scenes/soluble_drop.py, A; the interface holds 600x the bulk), and no carrier is
+    of the well-mixed ODE, tisph/scenes/soluble_drop.py, A; the interface holds 600x the bulk), and no carrier is
     below 0.9 of that equilibrium's C (the bulk comes down from 5 C_eq, the carriers next to the interface
     first; the rest is still diffusing in), C and Gamma >= 0, the total conserved. Measured: mean Gamma -0.05 %,
     carriers' C 0.997-1.40 of the equilibrium; with the interface-only exchange limit 1/(k_a C_eq + k_d)

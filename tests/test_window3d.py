@@ -84,7 +84,8 @@ def test_3d_window_draws_the_gamma_colours(vulkan, tmp_path):
 RESTART = """
 import sys
 import numpy as np
-from tisph import cli, window3d
+from tisph import cli
+from tisph.windows import window3d
 
 W = window3d.Window3D
 keys, attach, show, calls, runs = W.keys, W.attach, W.show, [0], [0]
