@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from plotting import figure, finish  # noqa: E402
+from _common import figure, finish  # noqa: E402
 from tisph.model.numerics import Numerics, derive_from  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

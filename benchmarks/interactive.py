@@ -23,8 +23,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from benchmarks.plotting import figure, finish  # noqa: E402
+from _common import figure, finish  # noqa: E402
 from tisph.studies.jobs import provenance  # noqa: E402
 
 CASE = ["--preset", "fig2-surfactant", "--t-end", "1000", "--quiet", "--no-render"]

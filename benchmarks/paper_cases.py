@@ -23,11 +23,9 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import numpy as np
+from _common import ROOT, load_run, plot_runs, tabulate
 
-ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CASES = ("fig2-clean", "fig2-surfactant", "dilution", "fig7-tipstreaming")
-BLOCKS = 5  # blocks for the standard error of the window means
 
 
 def run_case(preset, dim, res, t_end, extra, work) -> Path:
@@ -39,76 +37,6 @@ def run_case(preset, dim, res, t_end, extra, work) -> Path:
     (out / "stderr.txt").parent.mkdir(parents=True, exist_ok=True)
     (out / "stderr.txt").write_text(proc.stderr[-400:] or f"exit {proc.returncode}")
     return out
-
-
-def label(config: dict) -> str:
-    """The preset's name, followed by the parameters in which the run differs from that preset."""
-    from tisph.scenes import SCENES
-    from tisph.scenes.presets import PRESETS
-
-    name = config.get("preset")
-    if name not in PRESETS:
-        return config["scene"]
-    base = SCENES[config["scene"]].resolve({k: str(v) for k, v in PRESETS[name].overrides.items()})
-    changed = [f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in config["parameters"].items()
-               if base.get(k) != v]
-    return " ".join([name, *changed])
-
-
-def load_run(out: Path) -> dict:
-    """A run folder's config, summary and diagnostics columns (None where the run wrote no summary)."""
-    if not (out / "summary.json").exists():
-        err = (out / "stderr.txt").read_text() if (out / "stderr.txt").exists() else "no summary.json"
-        return {"case": out.name, "status": "no summary", "stderr": err}
-    from tisph.io.results import read_diagnostics
-
-    config = json.loads((out / "config.json").read_text())
-    columns = read_diagnostics(out / "diagnostics.csv")
-    return {"case": label(config), "dim": config["dim"], "res": config["res"],
-            "alpha0": config["derived"]["alpha"], "summary": json.loads((out / "summary.json").read_text()),
-            "columns": columns, "dir": str(out)}
-
-
-def block_error(values, blocks=BLOCKS) -> float:
-    """Standard error of a time mean (tisph.analysis.diagnostics.block_standard_error over BLOCKS blocks)."""
-    from tisph.analysis.diagnostics import block_standard_error
-
-    return block_standard_error(values, blocks)
-
-
-def tabulate(run: dict, window) -> dict:
-    if "summary" not in run:
-        return {k: run[k] for k in ("case", "status", "stderr")}
-    summary, col = run["summary"], run["columns"]
-    t = col["t"]
-    inside = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
-    if inside.sum() < 2 * BLOCKS:
-        raise SystemExit(f"window [{window[0]:g}, {window[1]:g}]: run {run['dir']} has {inside.sum()} rows in it "
-                         f"(t ends at {t[-1]:g}); choose a window that every run covers")
-    row = {"case": run["case"], "dir": run["dir"], "status": summary["status"], "failure": summary.get("failure"),
-           "t_end": float(t[-1]), "window": list(window), "wall_s": summary["wall_s"], "n_fluid": summary["n_fluid"],
-           "steps": summary["steps"], "particle_steps_per_s": summary["particle_steps_per_s"]}
-    for name in ("D", "angle_deg"):
-        values = col[name][inside]
-        row[f"{name}_mean"], row[f"{name}_spread"] = float(values.mean()), float(values.max() - values.min())
-        row[f"{name}_sem"] = block_error(values)
-    row["n_fragments_max"] = int(col["n_fragments"].max())
-    row["volume_shed_max"] = float(1.0 - col["largest_fraction"].min())
-    if "surfactant_shed" in col:  # tip streaming: the share of m_s that left with the small fragments
-        row["surfactant_shed_max"] = float(col["surfactant_shed"].max())
-    if "gamma_max" in col:
-        row["gamma_max_peak"] = float(col["gamma_max"].max())
-        row["gamma_max_final"] = float(col["gamma_max"][-1])
-        if "gamma_max_smooth" in col:  # the tip concentration: its peak, and its mean in the window
-            row["gamma_max_smooth_peak"] = float(col["gamma_max_smooth"].max())
-            row["gamma_tip"] = float(col["gamma_max_smooth"][inside].mean())
-        row["alpha_min_low"] = float(col["alpha_min"].min() / run["alpha0"])  # in units of alpha(Gamma0)
-        if "gamma_mean" in col:  # surface dilution: sum m_s / sum A in the window, and the area stretch
-            row["gamma_mean"] = float(col["gamma_mean"][inside].mean())
-            row["area_stretch"] = float(col["interface_area"][inside].mean() / col["interface_area"][0])
-        mass = col["surfactant_mass"]
-        row["surfactant_mass_rel_drift"] = float(np.max(np.abs(mass / mass[0] - 1.0)))
-    return row
 
 
 def markdown(rows, title) -> str:
@@ -127,35 +55,6 @@ def markdown(rows, title) -> str:
                      f"{r['n_fragments_max']} ({r['volume_shed_max']:.3f} / {g('surfactant_shed_max')}) | "
                      f"{g('surfactant_mass_rel_drift', '{:.1e}')} | {r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
-
-
-def plot(runs, window, title, path: Path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax_d, ax_g) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110)
-    for run in (r for r in runs if "summary" in r):
-        col = run["columns"]
-        line, = ax_d.plot(col["t"], col["D"], lw=1.2, label=run["case"])
-        for name, style in (("gamma_mean", "-"), ("gamma_max_smooth", ":")):
-            if name in col:
-                ax_g.plot(col["t"], col[name], style, color=line.get_color(), lw=1.2,
-                          label=f"{run['case']}: {'mean' if name == 'gamma_mean' else 'max (kernel avg.)'}")
-    for ax in (ax_d, ax_g):
-        ax.axvspan(*window, color="0.9", zorder=0)
-        ax.set_xlabel("t G")
-        ax.grid(alpha=0.3)
-    ax_d.set_ylabel("D = (L - B)/(L + B)")
-    ax_g.set_ylabel("Γ / Γ0")
-    ax_d.legend(fontsize=8)
-    if ax_g.lines:
-        ax_g.legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
 
 
 def parse_window(text):
@@ -213,7 +112,7 @@ def main():
     table = markdown(rows, title)
     stem.with_suffix(".md").write_text(table)
     if done:
-        plot(runs, window, title, stem.with_suffix(".png"))
+        plot_runs(runs, window, title, stem.with_suffix(".png"))
     print(table)
 
 

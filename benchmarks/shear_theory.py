@@ -25,7 +25,6 @@ Writes benchmarks/results/shear_theory.json (with the commit), .md and .png.
 """
 import argparse
 import json
-import os
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -34,10 +33,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from paper_cases import block_error  # noqa: E402
-from plotting import figure, finish  # noqa: E402
+from _common import BLOCKS, figure, finish  # noqa: E402
+from tisph.analysis.diagnostics import block_standard_error  # noqa: E402
 from tisph.analysis.theory import confined_deformation, taylor_deformation  # noqa: E402
-from tisph.studies.jobs import provenance  # noqa: E402
+from tisph.studies.jobs import last_line, provenance, tisph_process  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -76,15 +75,13 @@ def run_case(case, work: Path, rerun_unfinished=False):
         return out
     keep = ["--checkpoint-seconds", "300", "--quiet"]  # a checkpoint at the end too: the run can be extended
     if done.get("status") in ("ok", "interrupted") and (out / "checkpoint.npz").exists():  # go on to t_end
-        cmd = [sys.executable, "-m", "tisph", "run", "--resume", str(out), "--t-end", str(t_end), *keep]
+        cmd = ["run", "--resume", str(out), "--t-end", str(t_end), *keep]
     else:
-        cmd = [sys.executable, "-m", "tisph", "run", "shear_drop", "--dim", str(dim), "--res", str(res), "--t-end",
-               str(t_end), "--out", str(out), "--no-render", *keep, "--set", "initial_flow=linear",
-               "--set", "viscosity_ratio=1"] + sum((["--set", f"{k}={v}"] for k, v in overrides.items()), [])
-    env = dict(os.environ, TI_SKIP_VERSION_CHECK="ON", TI_CPU_MAX_NUM_THREADS="1")
-    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
-    print(f"{name}: exit {proc.returncode} {proc.stderr.strip().splitlines()[-1] if proc.returncode else ''}",
-          flush=True)
+        cmd = ["run", "shear_drop", "--dim", str(dim), "--res", str(res), "--t-end", str(t_end), "--out", str(out),
+               "--no-render", *keep, "--set", "initial_flow=linear", "--set", "viscosity_ratio=1"]
+        cmd += sum((["--set", f"{k}={v}"] for k, v in overrides.items()), [])
+    proc = tisph_process(cmd, 1, cwd=ROOT)
+    print(f"{name}: exit {proc.returncode} {last_line(proc) if proc.returncode else ''}", flush=True)
     return out
 
 
@@ -100,7 +97,7 @@ def steady(out: Path, window=None):
     inside = (t >= a - 1e-9) & (t <= b + 1e-9)
     values = d[inside]
     half = len(values) // 2
-    mean, sem = float(values.mean()), block_error(values)
+    mean, sem = float(values.mean()), block_standard_error(values, BLOCKS)
     drift = float(values[half:].mean() - values[:half].mean())
     p = config["parameters"]
     return {"name": out.name, "dim": config["dim"], "res": config["res"], "Re": p["Re"], "Ca": p["Ca"],

@@ -30,7 +30,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from plotting import figure, finish  # noqa: E402
+from _common import figure, finish  # noqa: E402
 from tisph.io.results import read_diagnostics  # noqa: E402
 from tisph.studies.jobs import provenance, tisph_process  # noqa: E402
 

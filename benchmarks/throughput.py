@@ -48,7 +48,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-import pysph_env  # noqa: E402
+from _common import add_pysph_python, pysph_missing, shown  # noqa: E402
 
 # The same shear box and particle layout for every step variant (2D 200 x 100 = 20 000 fluid particles,
 # 3D 64 x 32 x 32 = 65 536): "core" = the couette scene in the 8R x 4R (x 4R) box (no interface terms);
@@ -59,6 +59,7 @@ TERMS = {
     "surfactant": ("shear_drop", {"gamma0": 1.0}),
     "soluble": ("shear_drop", {"gamma0": 1.0, "soluble_in": "bulk", "Pe_b": 10.0}),  # Pe_s 10 (the default)
     "plain_periodic": (None, {}),  # single phase, fully periodic 8 x 4 x 4 box: the PySPH comparison
+    "surface_tension_half_y": ("shear_drop", {"half_y": True}),  # the GPU campaign's box (its stage 1 runs --worker)
 }
 CONFIGS = [
     {"dim": d, "precision": prec, "terms": terms, "res": 25 if d == 2 else 8}
@@ -314,8 +315,8 @@ def run_child(cfg, arch, quick, prof):
 
 def runnable_sections(sections: list, pysph_python) -> tuple[list, list]:
     """(the sections to run, a line for each one skipped): pysph needs its peer's environment
-    (pysph_env.missing); every other section runs."""
-    problem = pysph_env.missing(pysph_python) if "pysph" in sections else None
+    (pysph_missing); every other section runs."""
+    problem = pysph_missing(pysph_python) if "pysph" in sections else None
     if problem is None:
         return list(sections), []
     return [s for s in sections if s != "pysph"], [f"throughput: skipping section pysph: {problem}"]
@@ -324,9 +325,9 @@ def runnable_sections(sections: list, pysph_python) -> tuple[list, list]:
 def pysph_command(python, threads: int, quick: bool, positions: Path, out: Path) -> list:
     """The PySPH run of run_pysph, run from the repository root: paths inside it relative to it, so that the
     command a result records is the same on every clone."""
-    return [pysph_env.shown(python), "benchmarks/pysph_wcsph3d.py", "--positions", pysph_env.shown(positions),
+    return [shown(python), "benchmarks/pysph_wcsph3d.py", "--positions", shown(positions),
             "--steps", "10" if quick else "30", "--openmp", "--threads", str(threads), "--n-layers", "1",
-            "--out", pysph_env.shown(out)]
+            "--out", shown(out)]
 
 
 def run_pysph(cfg, tisph_result, python, quick, work: Path) -> dict:
@@ -482,14 +483,12 @@ def pysph_table(section) -> str:
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="fewer rounds (a smoke test; sizes unchanged)")
-    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda"))
+    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "metal"))
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated subset of {', '.join(SECTIONS)}")
     p.add_argument("--only", default=None, help="main section: e.g. 2d-f64 or 3d-f64-surfactant")
     p.add_argument("--no-profile", action="store_true", help="skip the kernel-profiler runs")
-    p.add_argument("--pysph-python", default=pysph_env.default_python(),
-                   help="Python of the PySPH environment (default $PYSPH_PYTHON, else .pysph-venv/bin/python: "
-                        f"`{pysph_env.HOW}` makes it)")
+    add_pysph_python(p)
     p.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     p.add_argument("--profile", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)

@@ -39,8 +39,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import pysph_env  # noqa: E402
-from plotting import figure, finish  # noqa: E402
+from _common import add_pysph_python, figure, finish, pysph_missing, shown  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SERIES = {"static-drop-2d": (10, 15, 20, 30), "static-drop-3d": (6, 10),
@@ -107,9 +106,9 @@ def window_stats(dp, exact) -> dict:
 
 
 def runnable_parts(parts: list, pysph_python) -> tuple[list, list]:
-    """(the parts to run, a line for each one skipped): pysph needs its peer's environment (pysph_env.missing);
+    """(the parts to run, a line for each one skipped): pysph needs its peer's environment (pysph_missing);
     the other parts run."""
-    problem = pysph_env.missing(pysph_python) if "pysph" in parts else None
+    problem = pysph_missing(pysph_python) if "pysph" in parts else None
     if problem is None:
         return list(parts), []
     return [p for p in parts if p != "pysph"], [f"time_vs_error: skipping part pysph: {problem}"]
@@ -122,12 +121,12 @@ def pysph_row(python, scheme, res, work: Path) -> dict:
     result = out / "result.json"
     script = "benchmarks/pysph_rod.py"
     args = ["--scheme", scheme, "--nx", str(int(4 * res)), "--tf", str(PYSPH_WINDOW[1] * 0.125)]
-    command = " ".join([pysph_env.shown(python), script, *args, "--out", pysph_env.shown(out)])
+    command = " ".join([shown(python), script, *args, "--out", shown(out)])
     if not (result.exists() and json.loads(result.read_text()).get("command") == command):
         env = dict(os.environ, OMP_NUM_THREADS="1")
-        for extra in (["--max-steps", "1", "--out", pysph_env.shown(work / f"pysph-rod-{scheme}-warmup")],
-                      ["--out", pysph_env.shown(out)]):
-            proc = subprocess.run([pysph_env.shown(python), script, *args, *extra], env=env, capture_output=True,
+        for extra in (["--max-steps", "1", "--out", shown(work / f"pysph-rod-{scheme}-warmup")],
+                      ["--out", shown(out)]):
+            proc = subprocess.run([shown(python), script, *args, *extra], env=env, capture_output=True,
                                   text=True, cwd=ROOT)
             if proc.returncode != 0:
                 return {"case": out.name, "status": f"failed ({proc.returncode}): {proc.stderr.strip()[-300:]}"}
@@ -208,9 +207,7 @@ def plot_front(groups, front, path):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--parts", default="convergence,numerics,pysph")
-    ap.add_argument("--pysph-python", default=pysph_env.default_python(),
-                    help="Python of the PySPH environment (default $PYSPH_PYTHON, else .pysph-venv/bin/python: "
-                         f"`{pysph_env.HOW}` makes it)")
+    add_pysph_python(ap)
     ap.add_argument("--quick", action="store_true", help="two resolutions of two series, one of each variant")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--work", default=str(ROOT / "runs" / "validate-full" / "runs"),

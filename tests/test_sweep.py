@@ -434,7 +434,7 @@ def test_a_failed_case_keeps_the_regime_it_reached(tmp_path, monkeypatch):
 
 # ---- the benchmarks' peer (PySPH) on a fresh clone: its section skipped with one line, the rest runs ----------
 def benchmark(name: str):
-    """benchmarks/NAME.py as a module (the benchmarks are scripts, not a package)."""
+    """benchmarks/NAME.py as a module (the benchmarks are scripts, not a package; _common is what they share)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location(f"benchmark_{name}", ROOT / "benchmarks" / f"{name}.py")
@@ -448,8 +448,8 @@ def test_a_missing_pysph_environment_skips_only_its_section(tmp_path, monkeypatc
     line naming the script that makes it; a Python without PySPH is refused the same way; one that imports it
     keeps the section. The default is the checkout's own .pysph-venv (git-ignored), not a path outside it."""
     monkeypatch.delenv("PYSPH_PYTHON", raising=False)
-    env, throughput, time_vs_error = (benchmark(n) for n in ("pysph_env", "throughput", "time_vs_error"))
-    assert Path(env.default_python()) == ROOT / ".pysph-venv" / "bin" / "python"
+    common, throughput, time_vs_error = (benchmark(n) for n in ("_common", "throughput", "time_vs_error"))
+    assert Path(common.default_pysph_python()) == ROOT / ".pysph-venv" / "bin" / "python"
     assert ".pysph-venv/" in (ROOT / ".gitignore").read_text().split()
     fake = tmp_path / "python"  # a "Python" whose `import pysph` succeeds
     fake.write_text("#!/bin/sh\nexit 0\n")
@@ -466,13 +466,13 @@ def test_a_missing_pysph_environment_skips_only_its_section(tmp_path, monkeypatc
 
 
 def test_benchmark_commands_name_repository_paths_relative_to_it():
-    env, throughput = benchmark("pysph_env"), benchmark("throughput")
+    common, throughput = benchmark("_common"), benchmark("throughput")
     cmd = throughput.pysph_command(ROOT / ".pysph-venv" / "bin" / "python", 2, False,
                                    ROOT / "benchmarks" / "results" / "pysph_positions.npz",
                                    ROOT / "benchmarks" / "results" / "pysph_2.json")
     assert cmd[:4] == [".pysph-venv/bin/python", "benchmarks/pysph_wcsph3d.py", "--positions",
                        "benchmarks/results/pysph_positions.npz"] and str(ROOT) not in " ".join(cmd)
-    assert env.shown("/opt/elsewhere/python") == "/opt/elsewhere/python" and env.shown("python3") == "python3"
+    assert common.shown("/opt/elsewhere/python") == "/opt/elsewhere/python" and common.shown("python3") == "python3"
 
 
 def executing(dask_worker) -> int:
