@@ -18,10 +18,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import tisph
 from builders import EMPTY_RUNNER
 from launch import tisph_run
 from tisph import cli
 from tisph.io import checkpoint
+from tisph.io.provenance import git_commit
 from tisph.model.params import InputError, parse_res
 
 LIVE_FILES = {"malformed": "Ca = = 1\n", "unknown": "viscosity = 2\n", "structural": "res = 20\n",
@@ -194,7 +196,8 @@ def test_res_400_in_3d_is_refused_by_the_memory_estimate_without_building(tmp_pa
 
 
 def test_fractional_res_runs(tmp_path):
-    """--res 12.5 (PySPH's rod case R/dx = 12.5): the 4R box holds 50 spacings, dx = 0.08; config.json keeps 12.5."""
+    """--res 12.5 (PySPH's rod case R/dx = 12.5): the 4R box holds 50 spacings, dx = 0.08; config.json keeps 12.5,
+    and records the package's version and the git commit (tisph/io/provenance.py) beside the command."""
     out = tmp_path / "out"
     proc = tisph_run("static_drop", "--res", "12.5", "--max-steps", "2", "--no-render", "--quiet", "--out", str(out),
                      cwd=tmp_path)
@@ -204,6 +207,7 @@ def test_fractional_res_runs(tmp_path):
     assert config["res"] == 12.5 and config["derived"]["dx"] == pytest.approx(0.08, rel=1e-12)
     assert config["command"] == ("python -m tisph run static_drop --res 12.5 --max-steps 2 --no-render --quiet "
                                  f"--out {shlex.quote(str(out))}")  # as a user types it again
+    assert config["version"] == tisph.__version__ and config["commit"] == git_commit()
     assert summary["n_fluid"] == 50 * 50 and summary["steps"] == 2 and summary["status"] == "ok"
 
 

@@ -1,4 +1,4 @@
-"""Checkpoints (checkpoint.py): the file round trip and its runner state, corrupt files, resume == the
+"""Checkpoints (tisph/io/checkpoint.py): the file round trip and its runner state, corrupt files, resume == the
 uninterrupted run (bitwise, CPU f64), a later end time, SIGINT/SIGTERM, and SIGKILL (every file complete)."""
 import csv
 import json
@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import tisph
 from builders import EMPTY_RUNNER, make_solver, two_phase_box
 from launch import run_in_process, tisph_run
 from tisph.io import checkpoint
@@ -99,6 +100,20 @@ def test_resume_to_a_later_end_time(tmp_path):
     steps = [int(r["step"]) for r in rows2]
     assert rows2[: len(rows)] == rows and steps == sorted(set(steps))  # no gaps, no duplicates
     assert float(rows2[-1]["t"]) >= 0.04 - 1e-12
+
+
+def test_resume_keeps_the_original_version_and_commit(tmp_path):
+    """config.json records the version and the commit of the run's start; a resume (maybe by a newer tisph)
+    keeps them, appending its command to "resumed"."""
+    out = tmp_path / "run"
+    assert run_in_process(*COUETTE, "--t-end", "0.02", "--checkpoint-every", "1000", "--out", out) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["version"] == tisph.__version__ and "commit" in config
+    (out / "config.json").write_text(json.dumps({**config, "version": "0.0.1", "commit": "abc1234"}))
+    assert run_in_process("--resume", out, "--t-end", "0.03", "--quiet") == 0
+    resumed = json.loads((out / "config.json").read_text())
+    assert resumed["version"] == "0.0.1" and resumed["commit"] == "abc1234" and len(resumed["resumed"]) == 1
+    assert resumed["t_end"] == 0.03
 
 
 def test_wall_clock_trigger_writes_checkpoints_while_running(tmp_path, monkeypatch):

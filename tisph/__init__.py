@@ -1,9 +1,10 @@
 """tisph: multiphase SPH in Taichi for drops in simple shear flow with insoluble surfactant.
 
 Reproduces Adami, Hu & Adams, "3D drop deformation and breakup in simple shear flow considering the effect of
-insoluble surfactant". Command line: `python -m tisph run|scenes`; Python: `tisph.Simulation`.
+insoluble surfactant". Command line: `tisph run|scenes|validate|sweep` (the same as `python -m tisph ...`);
+Python: `tisph.Simulation`. The version: tisph/_version.py.
 """
-__version__ = "0.1.0"
+from tisph._version import __version__  # noqa: F401
 
 
 def __getattr__(name):  # import Taichi only when the API is used

@@ -1,10 +1,13 @@
-"""Command line: `python -m tisph run SCENE ...`, `python -m tisph scenes`, `python -m tisph validate` and
-`python -m tisph sweep SPEC.toml`."""
+"""Command line: `tisph run SCENE ...`, `tisph scenes`, `tisph validate` and `tisph sweep SPEC.toml` (the
+console script of pyproject.toml [project.scripts]), the same as `python -m tisph ...` (tisph/__main__.py);
+`tisph --version`. main() returns the exit code, which both entry points exit with."""
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
+from tisph._version import __version__
 from tisph.app.options import RESUMABLE
 from tisph.model.params import InputError, parse_assignments
 from tisph.scenes import SCENES
@@ -75,8 +78,14 @@ def scenes_table() -> str:
     return "\n".join(lines)
 
 
+def program_name() -> str:
+    """How the user started the launcher, for usage lines: `tisph` (the console script) or `python -m tisph`."""
+    return "tisph" if Path(sys.argv[0]).name == "tisph" else "python -m tisph"
+
+
 def main(argv=None) -> int:
-    parser = ArgumentParser(prog="python -m tisph", description="Multiphase SPH drops in shear flow (Taichi)")
+    parser = ArgumentParser(prog=program_name(), description="Multiphase SPH drops in shear flow (Taichi)")
+    parser.add_argument("--version", action="version", version=f"tisph {__version__}")  # prints it, exit 0
     sub = parser.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
     run_p = sub.add_parser("run", help="run a scene")
     run_p.add_argument("scene", nargs="?", default=None, help="scene name (see `scenes`; optional with --preset)")

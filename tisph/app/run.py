@@ -22,11 +22,13 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+from tisph._version import __version__
 from tisph.app.live import LiveFile, LiveParameters, parse_live
 from tisph.app.memory import check_memory
 from tisph.app.options import RESUMABLE, SAVED
 from tisph.app.progress import advance, time_bar
 from tisph.io import checkpoint, rundir
+from tisph.io.provenance import git_commit
 from tisph.model.grid import DomainError
 from tisph.model.numerics import derive_from
 from tisph.model.params import InputError, parse_res
@@ -168,16 +170,20 @@ def config_record(prep: Prepared) -> dict:
                     "box_lo": st.box_lo, "box_hi": st.box_hi,
                     "soluble": soluble_constants(st)},
         "options": {k: getattr(req, k) for k in SAVED},
-        "command": command_line(), "python": platform.python_version(),
+        "command": command_line(), "version": __version__, "commit": git_commit(),
+        "python": platform.python_version(),
     }
 
 
 def command_line() -> str:
     """This process's command line as it can be typed again: `python -m tisph ...` for the package's entry point
-    (whose sys.argv[0] Python sets to the full path of tisph/__main__.py), else `python SCRIPT ...` as the script
-    was given (e.g. demos/shear_drop.py); the arguments quoted for a POSIX shell."""
+    (whose sys.argv[0] Python sets to the full path of tisph/__main__.py), `tisph ...` for the console script
+    (pyproject.toml [project.scripts]; sys.argv[0] its path, e.g. .venv/bin/tisph), else `python SCRIPT ...` as
+    the script was given (e.g. demos/shear_drop.py); the arguments quoted for a POSIX shell."""
     program = Path(sys.argv[0])
     entry = Path(__file__).resolve().parents[1] / "__main__.py"
+    if program.name == "tisph":
+        return shlex.join(["tisph", *sys.argv[1:]])
     head = ["-m", "tisph"] if program.resolve() == entry else [str(program)]
     return shlex.join(["python", *head, *sys.argv[1:]])
 

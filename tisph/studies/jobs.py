@@ -1,13 +1,15 @@
 """The shared job runner of the studies (validate, sweep) and the benchmarks: `python -m tisph` in a
 subprocess on a given number of Taichi CPU threads, a wait with a timeout and signals, the last error line of
-a finished process, and the provenance (commit, command line) every result file records."""
+a finished process, and the provenance (commit, command line) every result file records (the commit lookup:
+tisph/io/provenance.py)."""
 from __future__ import annotations
 
 import os
 import signal
 import subprocess
 import sys
-from pathlib import Path
+
+from tisph.io.provenance import git_commit  # also imported from here (benchmarks/throughput.py)
 
 
 def tisph_process(arguments: list, threads: int, **kwargs) -> subprocess.CompletedProcess:
@@ -38,15 +40,6 @@ def wait(proc, timeout: float, grace: float, group: bool = False) -> tuple[int, 
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL) if group else proc.kill()
             return proc.wait(), True
-
-
-def git_commit() -> str | None:
-    try:
-        proc = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              cwd=Path(__file__).resolve().parent)
-    except OSError:
-        return None
-    return proc.stdout.strip() or None
 
 
 def provenance(program: str) -> dict:
