@@ -8,7 +8,8 @@ that they cannot drift from what the code does or what a benchmark measured:
 - ``package-reference``: an autodoc section for every module of the package, found by walking tisph/ (a new
   module appears without editing the page).
 - ``json-table FILE``: rows of a committed JSON result file (benchmarks/results), with ``:rows:`` the key of the
-  list (dotted for nested keys; empty for a top-level list) and ``:columns:`` ``key=Header=format`` items
+  list (dotted for nested keys; empty for a top-level list; a mapping of lists or of records gives their rows,
+  each with its key as ``label``) and ``:columns:`` ``key=Header=format`` items
   separated by ``;`` (format a Python format spec, or empty). The table's caption names the file and its
   commit and command, as the file records them.
 
@@ -100,6 +101,24 @@ def dig(record, dotted: str):
     return record
 
 
+def present(row: dict, dotted: str) -> bool:
+    try:
+        dig(row, dotted)
+    except (KeyError, TypeError):
+        return False
+    return True
+
+
+def records(selected) -> list:
+    """The rows a selection holds: a list as it is; a mapping of lists or records, each row with its key as label."""
+    if isinstance(selected, list):
+        return selected
+    rows = []
+    for label, value in selected.items():
+        rows += [{"label": label, **item} for item in value] if isinstance(value, list) else [{"label": label, **value}]
+    return rows
+
+
 def formatted(value, spec: str) -> str:
     if value is None:
         return "–"
@@ -120,17 +139,16 @@ class JsonTable(SphinxDirective):
         self.env.note_dependency(str(path))
         try:
             record = json.loads(path.read_text())
-            rows = dig(record, self.options.get("rows", ""))
+            rows = records(dig(record, self.options.get("rows", "")))
         except (OSError, ValueError, KeyError, TypeError) as err:
             raise ExtensionError(f"json-table {self.arguments[0]}: {err}") from err
         columns = [c.strip().split("=") for c in self.options["columns"].split(";") if c.strip()]
         headers = [c[1] if len(c) > 1 else c[0] for c in columns]
-        body = []
-        for row in rows:
-            try:
-                body.append([formatted(dig(row, c[0]), c[2] if len(c) > 2 else "") for c in columns])
-            except (KeyError, TypeError) as err:
-                raise ExtensionError(f"json-table {self.arguments[0]}: a row lacks {err}") from err
+        for c in columns:  # a column no row has is a typo; one that some rows lack shows "–" there
+            if not any(present(row, c[0]) for row in rows):
+                raise ExtensionError(f"json-table {self.arguments[0]}: no row has {c[0]!r}")
+        body = [[formatted(dig(row, c[0]) if present(row, c[0]) else None, c[2] if len(c) > 2 else "")
+                 for c in columns] for row in rows]
         source = f"{self.arguments[0]}"
         if isinstance(record, dict) and record.get("commit"):
             source += f" (commit {record['commit']}"
