@@ -1,5 +1,5 @@
-"""Soluble surfactant against the Biot number on the Fig. 7 tip-streaming case (beyond the paper; README,
-"Soluble surfactant").
+"""Soluble surfactant against the Biot number on the Fig. 7 tip-streaming case (beyond the paper;
+docs/soluble.md).
 
 Runs the sweep spec (default sweeps/soluble-biot-2d.toml: preset fig7-soluble over Bi = 0, 0.1, 1, 10) with
 `python -m tisph sweep` (resumable: finished cases are skipped), then measures each case from its run folder:

@@ -4,7 +4,7 @@
                                    [--scheduler ADDRESS] [--report-only]
 
 The matrix is the sweep specs sweeps/stability-*.toml (SPECS), each run by the sweep engine as `python -m
-tisph sweep SPEC --out OUT/SPEC` (README, "Parameter maps: sweep"): every case an ordinary run directory
+tisph sweep SPEC --out OUT/SPEC` (docs/sweeps.md): every case an ordinary run directory
 OUT/SPEC/cases/NAME, one Taichi thread each, `--workers` cases at a time or on a Dask cluster, resumable (the
 same command again continues where an interrupted one stopped; a finished case is not rerun). Then each case's
 folder is read and the record written to RESULTS/stability.json and stability.png (RESULTS: benchmarks/results

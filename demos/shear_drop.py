@@ -9,8 +9,8 @@ kernel-averaged Gamma_max(t), the tip concentration, against 1/beta, where the s
 
 The default case is Ca = 0.3, Re = 1, Gamma0 = 1, Pe_s = 100, beta = 1/3, alpha_hat = 1.5 alpha0, R/dx = 10,
 t = 4. What it shows: D rises past the first-order theory D = Ca (to about 0.52 by t = 3.5; in this box the
-walls 2R away and Re = 1 alone make a clean drop deform ~1.9x the first-order value, README "The drop in shear
-against theory"), and the tips' kernel-averaged Gamma climbs to 1/beta = 3 (it passes it near t = 3 and again at
+walls 2R away and Re = 1 alone make a clean drop deform ~1.9x the first-order value, docs/validation.md "The drop in
+shear against theory"), and the tips' kernel-averaged Gamma climbs to 1/beta = 3 (it passes it near t = 3 and again at
 t = 4), while the per-particle Gamma_max in diagnostics.csv jumps to ~11 on band-edge particles with a tiny area
 (not what the tips carry, so diagnostics.png does not plot it). --preset fig2-clean or --set gamma0=0 gives the
 clean drop.

@@ -16,7 +16,7 @@ like demos/tip_streaming.py (8R box, t = 5, res 8). Bi = k_d/G compares the deso
 rate: at Bi = 0 nothing is exchanged, at Bi = 10 the interface relaxes towards equilibrium with the liquid in
 about 1/(k_a C_eq + k_d) = 0.067 time units, faster than shear sweeps it to the tips, which keeps Gamma
 closer to Gamma0 (Eggleton & Stebe 1998 report the same remobilisation for adsorption-controlled exchange).
-The full comparison (18R box, t = 12, Bi = 0, 0.1, 1, 10): python benchmarks/soluble_biot.py (README).
+The full comparison (18R box, t = 12, Bi = 0, 0.1, 1, 10): python benchmarks/soluble_biot.py (docs/soluble.md).
 
 Writes to renders/soluble_tip_streaming/: movie.mp4 (the two runs side by side), surfactant.png (tip Gamma,
 alpha_min, D and the interface mean Gamma against t), and bi0/ and bi10/ with each run's frames,

@@ -124,7 +124,7 @@ def test_tangential_curvature_of_unit_radial_field(drop):
     # measured: all normals 1.7e-3 (2D), 1.7e-5 (3D); band core 8.1e-3 (2D), 1.6e-2 (3D)
     assert err_full < 5e-3
     assert err_band < {2: 0.015, 3: 0.03}[drop.dim]
-    assert 0.03 < bias_rep < 0.15  # the reproducing scheme's band bias the README documents (+6 to +10 %)
+    assert 0.03 < bias_rep < 0.15  # the reproducing scheme's band bias docs/validation.md documents (+6 to +10 %)
 
 
 # ---- 2. curvature from the real colour-gradient normals --------------------------------------------------
@@ -217,7 +217,7 @@ def test_surface_force_momentum():
 def test_viscous_capillary_mode_limits():
     """capillary_mode_2d against its two analytic limits. Between them (e.g. La = 1000, the oscillating_drop
     default) no closed form exists: there the SPH run is the independent check (validate's oscillating-drop-2d
-    row, README Validation), so no number of the function's own output is pinned here."""
+    row, docs/validation.md), so no number of the function's own output is pinned here."""
     w0 = math.sqrt(6.0 / 2.0)
     s = capillary_mode_2d(2, 1.0, 1.0, 1e-7, 1e-7)
     assert abs(s.imag / w0 - 1) < 1e-3 and -s.real < 1e-3  # nearly inviscid: Lamb

@@ -49,7 +49,7 @@ def test_end_time_per_dimension_and_user_values_win():
     scene, overrides, t_end = apply_preset("fig2-surfactant", None, {"Pe_s": "3"}, None, dim=2)
     assert overrides["Pe_s"] == "3" and overrides["beta"] == pytest.approx(1 / 3)  # the user's value wins
     t_3d = apply_preset("fig2-surfactant", None, {}, None, dim=3)[2]
-    assert t_end > t_3d  # the 2D drop settles later (README: after t ~ 18; 3D is steady from t ~ 5)
+    assert t_end > t_3d  # the 2D drop settles later (docs/paper.md: after t ~ 18; 3D is steady from t ~ 5)
     assert apply_preset("fig2-surfactant", None, {}, 7.5, dim=3)[2] == 7.5  # --t-end wins
     assert apply_preset("fig7-tipstreaming", None, {}, None, dim=3)[2] == apply_preset(
         "fig7-tipstreaming", None, {}, None, dim=2)[2]  # no 3D end time of its own

@@ -101,7 +101,7 @@ def main(argv=None) -> int:
                        help="take a finished run of exactly the same case from OUT/runs instead of running it "
                             "again (only valid if the code has not changed since)")
     sweep_p = sub.add_parser("sweep", help="a parameter map: every case of a TOML spec as a run directory")
-    sweep_p.add_argument("spec", help="TOML file: preset or scene, [set], [derive], [axes] (README: sweeps)")
+    sweep_p.add_argument("spec", help="TOML file: preset or scene, [set], [derive], [axes] (docs/sweeps.md)")
     sweep_p.add_argument("--out", default=None, help="writes cases/, sweep.csv, sweep.json and map.png here "
                                                      "(default runs/sweep-SPEC_STEM, plus -resR/-tT when given)")
     sweep_p.add_argument("--res", type=float, default=None, metavar="R",

@@ -1,6 +1,6 @@
 """Breakup regime of a drop in shear from its fragment history (paper Figs. 4-8): steady, breakup,
 tip_streaming or mixed, each of the last three also as ``*_unconfirmed``, and shedding_unresolved. The rule,
-its thresholds and why: README, "Breakup regimes"; docs/equations.md, BR.
+its thresholds and why: docs/paper.md, "Breakup regimes"; docs/equations.md, BR.
 
 Per output row (``split_columns``), from the drop particles of this snapshot and of the previous row's
 (snapshots are in particle-id order, so an index is the same particle in both):

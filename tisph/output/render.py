@@ -71,7 +71,7 @@ GAMMA_PERCENTILE = 98.0  # the top of the Gamma colour range: particles above it
 def gamma_limits(snap: dict) -> tuple[float, float]:
     """Colour range for Gamma: 0 to the GAMMA_PERCENTILE-th percentile of the finite interface values (at
     least a tiny positive number). Not the maximum: particles at the edge of the band, with a tiny area A,
-    carry single spikes of m_s / A (README, Known limits) that would squeeze the whole surface into one colour."""
+    carry single spikes of m_s / A (docs/limits.md) that would squeeze the whole surface into one colour."""
     gamma = np.asarray(snap["gamma"], float)[interface_mask(snap)]
     gamma = gamma[np.isfinite(gamma)]
     return 0.0, float(max(np.percentile(gamma, GAMMA_PERCENTILE) if gamma.size else 0.0, 1e-12))

@@ -27,7 +27,7 @@ SURFACTANT = {"gamma0": 1.0, "beta": 1.0 / 3.0, "alpha_hat_ratio": 1.5}
 # Gamma_inf = 3 = 1/beta (the default): coverage 1/3; bulk diffusion 10x the surface diffusion of Fig. 7
 SOLUBLE = {"soluble_in": "bulk", "Bi": 1.0, "Pe_b": 10.0, "adsorption_depth": 1.0}
 # The 2D drop at Ca = 0.2 overshoots (D peaks at t ~ 2.5, dips at t ~ 5) and settles only after t ~ 18, so its
-# steady D is a mean over t in [20, 30]; the 3D drop is steady from t ~ 5 (measured, README).
+# steady D is a mean over t in [20, 30]; the 3D drop is steady from t ~ 5 (measured, docs/paper.md).
 STEADY_2D, STEADY_3D = 30.0, 10.0
 BREAKUP_BOX = {"Ca": 0.4, "Lx": 18.0}
 
@@ -46,7 +46,7 @@ PRESETS = {
                               {"Re": 1.0, "Pe_s": 1.0, **BREAKUP_BOX, **SURFACTANT}),
     "fig7-tipstreaming": Preset("shear_drop", "tip streaming, Pe_s = 100, beta = 1/3 (Fig. 7)", 12.0,
                                 {"Re": 1.0, "Pe_s": 100.0, **BREAKUP_BOX, **SURFACTANT}),
-    # beyond the paper: the same surfactant soluble in the suspending liquid (README, Soluble surfactant)
+    # beyond the paper: the same surfactant soluble in the suspending liquid (docs/soluble.md)
     "fig7-soluble": Preset("shear_drop", "fig7-tipstreaming with the surfactant soluble in the bulk, Bi = 1, "
                            "Pe_b = 10, adsorption depth R", 12.0,
                            {"Re": 1.0, "Pe_s": 100.0, **BREAKUP_BOX, **SURFACTANT, **SOLUBLE}),

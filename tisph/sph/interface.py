@@ -12,7 +12,7 @@ divergence approximation"):
   phi_j = 1 if j has a normal, s_ij = -1 across phases (the other side's normal points the other way).
   It is exact for any field n = c r, for any neighbour set. But normals exist only in a band about +-2h wide,
   narrower than the support 3h, so the masked sums are anisotropic and kappa comes out biased (Laplace jump
-  +6 % in 2D at R/dx = 20, 30 and at h = 1.5 dx alike: measured, see README).
+  +6 % in 2D at R/dx = 20, 30 and at h = 1.5 dx alike: measured, see docs/validation.md).
 - default "tangential": the same numerator over the tangential second moment,
   kappa_i = (d - 1) sum_j phi_j (n_i - s_ij n_j) . r_ij w_ij V_j / sum_j phi_j |(I - n_i n_i) r_ij|^2 w_ij V_j,
   w_ij = (dW/dr)/r. For the unit normal field of a sphere, n_i - n_j = (I - n n) r_ij / R to first order,

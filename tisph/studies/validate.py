@@ -6,7 +6,7 @@ source of the exact value and a stated bound. The table is printed and written a
 OUT/validate.md; the exit code is 1 when a row exceeds its bound or its run failed, 2 on bad input.
 
 --quick runs coarse, short versions of the rows (a few minutes on two cores; the test suite runs it) with
-bounds for those resolutions; the full table is the README's.
+bounds for those resolutions; the full table is in docs/validation.md.
 """
 from __future__ import annotations
 
@@ -60,7 +60,7 @@ SURFACTANT = {"gamma0": 1, "Pe_s": 10, "beta": 1 / 3, "alpha_hat_ratio": 1.5}
 
 def rows(quick: bool) -> list[Case]:
     """The table. Bounds: the errors measured at these resolutions with a margin of about 1.5-2 (the values
-    measured are in the README's table; quick: 3D surface diffusion at R/dx = 6 is 7.4 % slow, the band is
+    measured are in docs/validation.md's table; quick: 3D surface diffusion at R/dx = 6 is 7.4 % slow, the band is
     only ~2 particles thick there; the surface-diffusion error grows with the mode, ~(k h)^2: 0.03 %, 0.8 %,
     1.7 % for k = 2, 3, 4 at R/dx = 20, and on the sphere 2.0 % and 5.4 % for l = 2, 3 at R/dx = 10); the
     Laplace jump's bound is the goal of <= 1 % at R/dx >= 20 in 2D and >= 10 in 3D. The 2D drop starts from a

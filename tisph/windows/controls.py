@@ -45,7 +45,7 @@ def slider_params(scene, values: dict) -> list:
 def linked(changes: dict, values: dict) -> dict:
     """The full change a slider move makes. With the linear isotherm, beta carries alpha_hat_ratio =
     1/(1 - beta Gamma0) with it (P14), so the drop keeps its tension alpha(Gamma0) = alpha0 and its Ca: the
-    paper's "same initial reference conditions" (README, Breakup regimes); beta Gamma0 >= 1 is left for
+    paper's "same initial reference conditions" (docs/paper.md, Breakup regimes); beta Gamma0 >= 1 is left for
     LiveParameters.set to refuse. A beta moved alone would be refused as inconsistent."""
     from tisph.scenes.surfactant_params import linear_alpha_hat_ratio
 
