@@ -74,8 +74,8 @@ def test_laplace_jump(results):
 @pytest.mark.slow
 def test_shear_drop_against_theory(results):
     """D is linear in Ca (Taylor, P13) within 25 %, above the unconfined first-order 2D value D = Ca (the walls 2R
-    away and Re = 1 both raise it, docs/validation.md), and at Ca = 0.1 within 15 % of the long benchmark run in the same box
-    (benchmarks/results/shear_theory.json)."""
+    away and Re = 1 both raise it, docs/validation.md), and at Ca = 0.1 within 15 % of the long benchmark run in
+    the same box (benchmarks/results/shear_theory.json)."""
     sh = results["shear"]
     ratio = sh["D_over_Ca"]
     assert 0.75 < ratio["0.1"] / ratio["0.2"] < 1.25
