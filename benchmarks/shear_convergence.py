@@ -8,9 +8,11 @@ window means (benchmarks/_common.tabulate, block standard errors). With h = 1/re
     D(h) = D_inf + C h^p
 
 by weighted least squares (scipy.optimize.curve_fit, sigma = the block standard errors) gives the order p and
-the extrapolated D_inf; with three resolutions the fit is exact (no degree of freedom, no error estimate), with
-four or more its covariance gives the standard errors. Beside it, Richardson's D_inf at p = 1 from the two finest
-runs. Writes benchmarks/results/<name>.json (with the commit, the command and each run's command) and .png (D
+the extrapolated D_inf; beside it, Richardson's D_inf from the two finest runs at p = 1 and at p = 2. With three
+resolutions the fit is exact (no degree of freedom), with four or more its covariance gives the standard errors.
+Either way, the 16-84 % range of p and D_inf over refits of D drawn from normal distributions with the block
+standard errors (a fixed seed) says how far the window noise moves them.
+Writes benchmarks/results/<name>.json (with the commit, the command and each run's command) and .png (D
 against h with the fit).
 
     python benchmarks/shear_convergence.py --res 6,8,10,12 --work runs/conv3d [--jobs 2]
@@ -61,7 +63,27 @@ def fit(h: np.ndarray, d: np.ndarray, sem: np.ndarray) -> dict:
             "D_inf_se": None if errors[0] is None else float(errors[0]),
             "order_se": None if errors[2] is None else float(errors[2]), "degrees_of_freedom": dof,
             "chi2": float(np.sum((residual / sem) ** 2)),
-            "richardson_first_order": float(d[0] + (d[0] - d[1]) * h[0] / (h[1] - h[0]))}
+            "richardson_first_order": richardson(h, d, 1.0), "richardson_second_order": richardson(h, d, 2.0)}
+
+
+def richardson(h: np.ndarray, d: np.ndarray, p: float) -> float:
+    """D_inf from the two finest runs (h sorted ascending) if the error were C h^p."""
+    return float(d[0] + (d[0] - d[1]) * h[0] ** p / (h[1] ** p - h[0] ** p))
+
+
+def noise_ranges(h: np.ndarray, d: np.ndarray, sem: np.ndarray, samples: int = 400) -> dict:
+    """16-84 % ranges of the order and of D_inf over fits of D + N(0, sem) (seeded: the same every run)."""
+    rng = np.random.default_rng(12345)
+    orders, limits = [], []
+    for _ in range(samples):
+        try:
+            f = fit(h, d + rng.normal(0.0, sem), sem)
+        except RuntimeError:  # curve_fit found no fit for this draw
+            continue
+        orders.append(f["order"])
+        limits.append(f["D_inf"])
+    return {"order_range_68": [float(v) for v in np.percentile(orders, [16, 84])],
+            "D_inf_range_68": [float(v) for v in np.percentile(limits, [16, 84])], "noise_samples": len(orders)}
 
 
 def plot(rows: list, result: dict, path: Path, title: str):
@@ -112,7 +134,8 @@ def main():
         rows.append({**row, "res": run_["res"], "command": config["command"]})
     rows.sort(key=lambda r: r["res"])
     h = np.array([1.0 / r["res"] for r in rows])
-    result = fit(h, np.array([r["D_mean"] for r in rows]), np.array([max(r["D_sem"], 1e-6) for r in rows]))
+    d, sem = np.array([r["D_mean"] for r in rows]), np.array([max(r["D_sem"], 1e-6) for r in rows])
+    result = {**fit(h, d, sem), **noise_ranges(h, d, sem)}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     record = {**provenance("python benchmarks/shear_convergence.py"), "window": list(window), "fit": result,
@@ -122,8 +145,12 @@ def main():
     for r in rows:
         print(f"R/dx {r['res']:g}: D = {r['D_mean']:.4f} ± {r['D_sem']:.4f}, angle {r['angle_deg_mean']:.2f}°, "
               f"{r['steps']} steps, {r['wall_s']:.0f} s")
-    print(f"order p = {result['order']:.3f}, D_inf = {result['D_inf']:.4f} (Richardson p = 1 from the two finest: "
-          f"{result['richardson_first_order']:.4f}); wrote {out / args.name}.json and .png")
+    lo, hi = result["order_range_68"]
+    d_lo, d_hi = result["D_inf_range_68"]
+    print(f"order p = {result['order']:.3f} (16-84 %: {lo:.2f}-{hi:.2f}), D_inf = {result['D_inf']:.4f} "
+          f"({d_lo:.4f}-{d_hi:.4f}); Richardson from the two finest at p = 1 / 2: "
+          f"{result['richardson_first_order']:.4f} / {result['richardson_second_order']:.4f}; "
+          f"wrote {out / args.name}.json and .png")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """benchmarks/shear_convergence.py's fit of D(h) = D_inf + C h^p: it recovers a known power law from four
 resolutions (with standard errors) and from three (exactly, no error estimate), and Richardson's first-order
-extrapolation is exact for first-order data."""
+extrapolation at p = 1 or 2 is exact for data of that order."""
 import sys
 
 import numpy as np
@@ -28,10 +28,13 @@ def test_fit_recovers_a_power_law(convergence, order):
     assert three["order"] == pytest.approx(order, rel=1e-6) and three["D_inf_se"] is None
 
 
-def test_richardson_is_exact_at_first_order(convergence):
+def test_richardson_is_exact_at_its_order(convergence):
     h = 1.0 / np.array([6.0, 8.0, 10.0])
     result = convergence.fit(h, 0.3 + 0.5 * h, np.full(3, 1e-3))
     assert result["richardson_first_order"] == pytest.approx(0.3, abs=1e-12)
+    second = convergence.fit(h, 0.3 + 0.5 * h**2, np.full(3, 1e-3))
+    assert second["richardson_second_order"] == pytest.approx(0.3, abs=1e-12)
+    assert second["richardson_first_order"] < 0.3  # the wrong order extrapolates past the limit
 
 
 def test_fit_sees_noise(convergence):
