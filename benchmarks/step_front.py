@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import figure, finish  # noqa: E402
 from tisph.io.results import read_diagnostics  # noqa: E402
-from tisph.studies.jobs import provenance, tisph_process  # noqa: E402
+from tisph.studies.jobs import provenance, recorded_run, tisph_process  # noqa: E402
 
 CASES = {  # name: (preset, dim, res, --set, t_end, window)
     "shear-3d-clean": ("fig2-clean", 3, 5, {"half_y": "true"}, 5.0, (3.0, 5.0)),
@@ -86,12 +86,12 @@ def arguments(case: str, variant: str, t_end: float | None) -> list:
 
 def finished(out: Path, args: list) -> dict | None:
     """An earlier run of exactly these arguments in out (its config's command), with its summary."""
-    try:
-        config = json.loads((out / "config.json").read_text())
-        summary = json.loads((out / "summary.json").read_text())
-    except (OSError, ValueError):
+    recorded = recorded_run(out)
+    if recorded is None:
         return None
-    return summary if config["command"].endswith(" ".join(args + ["--out", str(out)])) else None
+    words, summary = recorded
+    tail = [*args, "--out", str(out)]
+    return summary if words[-len(tail):] == tail else None
 
 
 def measure(case: str, out: Path, summary: dict) -> dict:

@@ -4,10 +4,13 @@ a finished process, and the provenance (commit, command line) every result file 
 tisph/io/provenance.py)."""
 from __future__ import annotations
 
+import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 from tisph.io.provenance import git_commit  # also imported from here (benchmarks/throughput.py)
 
@@ -23,6 +26,17 @@ def tisph_process(arguments: list, threads: int, **kwargs) -> subprocess.Complet
 def last_line(proc: subprocess.CompletedProcess) -> str:
     """The last line a finished process wrote to stderr (its error message), else its exit code."""
     return (proc.stderr.strip().splitlines()[-1:] or [f"exit {proc.returncode}"])[0]
+
+
+def recorded_run(out: Path) -> tuple[list, dict] | None:
+    """The run in folder `out` as it recorded itself: its config.json command split into words, and its
+    summary.json; None when either file is missing or unreadable (no finished run there)."""
+    try:
+        config = json.loads((out / "config.json").read_text())
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return shlex.split(config.get("command", "")), summary
 
 
 def wait(proc, timeout: float, grace: float, group: bool = False) -> tuple[int, bool]:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import shlex
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -20,7 +19,7 @@ from pathlib import Path
 
 from tisph.io.rundir import atomic_write
 from tisph.model.params import InputError
-from tisph.studies.jobs import last_line, provenance, tisph_process
+from tisph.studies.jobs import last_line, provenance, recorded_run, tisph_process
 
 
 @dataclass(frozen=True)
@@ -105,12 +104,10 @@ def rows(quick: bool) -> list[Case]:
 
 def finished_run(out: Path, case: Case) -> dict | None:
     """The summary of an earlier run of exactly this case in `out` (same command line), else None."""
-    try:
-        config = json.loads((out / "config.json").read_text())
-        summary = json.loads((out / "summary.json").read_text())
-    except (OSError, ValueError):
+    recorded = recorded_run(out)
+    if recorded is None:
         return None
-    words = shlex.split(config.get("command", ""))
+    words, summary = recorded
     arguments = case.arguments()
     same = (words[:words.index("--out")] if "--out" in words else words)[-len(arguments):] == arguments
     return summary if same and summary.get("status") == "ok" else None
