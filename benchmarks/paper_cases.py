@@ -17,23 +17,21 @@ surfactant's mean and kernel-averaged maximum concentration against t, the windo
 import argparse
 import json
 import os
-import subprocess
-import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from _common import ROOT, load_run, plot_runs, tabulate
+from tisph.studies.jobs import provenance, tisph_process
 
 DEFAULT_CASES = ("fig2-clean", "fig2-surfactant", "dilution", "fig7-tipstreaming")
 
 
-def run_case(preset, dim, res, t_end, extra, work) -> Path:
+def run_case(preset, dim, res, t_end, extra, work, threads) -> Path:
     out = Path(work) / preset
-    cmd = [sys.executable, "-m", "tisph", "run", "--preset", preset, "--dim", str(dim), "--res", str(res),
-           "--out", str(out), "--no-render", "--quiet"] + (["--t-end", str(t_end)] if t_end else []) + extra
-    proc = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, TI_SKIP_VERSION_CHECK="ON"), capture_output=True,
-                          text=True)
+    args = ["run", "--preset", preset, "--dim", str(dim), "--res", str(res), "--out", str(out), "--no-render",
+            "--quiet"] + (["--t-end", str(t_end)] if t_end else []) + extra
+    proc = tisph_process(args, threads, cwd=ROOT)
     (out / "stderr.txt").parent.mkdir(parents=True, exist_ok=True)
     (out / "stderr.txt").write_text(proc.stderr[-400:] or f"exit {proc.returncode}")
     return out
@@ -86,8 +84,9 @@ def main():
         if args.runs:
             runs = [load_run(Path(d)) for d in args.runs.split(",")]
         else:
+            threads = max(1, (os.cpu_count() or 1) // args.jobs)  # the cores shared by the cases at once
             with ThreadPoolExecutor(args.jobs) as pool:
-                dirs = list(pool.map(lambda c: run_case(c, args.dim, args.res, args.t_end, extra, work),
+                dirs = list(pool.map(lambda c: run_case(c, args.dim, args.res, args.t_end, extra, work, threads),
                                      args.cases.split(",")))
             runs = [load_run(d) for d in dirs]
         done = [r for r in runs if "summary" in r]
@@ -103,8 +102,6 @@ def main():
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stem = out / (args.name or f"paper_cases-{dim}d-res{res}")
-    from tisph.studies.jobs import provenance
-
     record = {**provenance("python benchmarks/paper_cases.py"), "rows": rows}
     stem.with_suffix(".json").write_text(json.dumps(record, indent=2) + "\n")
     title = (f"Paper cases, {dim}D, R/dx = {', '.join(f'{r:g}' for r in resolutions)}"
