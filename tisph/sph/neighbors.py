@@ -16,7 +16,12 @@
 - The same pass sums the kernel over each fluid particle's list, sum_j W_ij + W(0) (the number density of
   (P7) in tisph/sph/fluid.py), when the grid is given the kernel: the candidates' distances are at hand there. Given
   a colour field (the phase), it also compacts the fluid particles that have a fluid neighbour of another
-  colour into `near` (the only ones with a nonzero colour gradient, tisph/sph/interface.py).
+  colour into `near` (the only ones with a nonzero colour gradient, tisph/sph/interface.py). What the scan
+  asks of a candidate (a wall? which colour?) is one i32 per particle, `tag`, written at the start of the
+  pass: one load a pair instead of three (kind, colour of j and of i), 10 % of the build on the 3D drop.
+- Measured and not kept: a scan of only the cells that meet the support (a third fewer candidates in 3D) made
+  the build 35 % slower (the per-column bounds cost more than the candidates they save); a pass over the
+  stored lists costs 0.66 bare density passes, so Verlet lists with a skin would not pay.
 """
 
 import math
@@ -61,6 +66,7 @@ class NeighbourGrid:
         self.max_count = ti.field(ti.i32, ())
         self.kernel_sum = ti.field(x.dtype, n) if kernel is not None else None  # W(0) + sum_j W_ij (fluid)
         self.near = ti.field(ti.i32, n) if colour is not None else None  # compacted: another colour in reach
+        self.tag = ti.field(ti.i32, n)  # -1 for a wall particle, else its colour (0 without one): one load a pair
         self.n_near = ti.field(ti.i32, ())
         self.sorted_fields = []  # (field, scratch) pairs permuted together with the positions
 
@@ -222,6 +228,13 @@ class NeighbourGrid:
     def build_pass(self):
         self.max_count[None] = 0
         self.n_near[None] = 0
+        for i in range(self.n):  # what the scan asks of a candidate, in one i32 (measured: 10 % of the build)
+            tag = 0
+            if ti.static(self.finds_near):
+                tag = self.colour[i]
+            if self.kind[i] == WALL:
+                tag = -1
+            self.tag[i] = tag
         for i in range(self.n):
             n_i, w_sum, other = 0, 0.0, 0
             wall_i = self.kind[i] == WALL
@@ -259,6 +272,7 @@ class NeighbourGrid:
         m = ti.static(max(self.mirror_axis, 0))
         plane = self.lo[m] if img == 1 else self.hi[m]  # the image's plane
         x_im = self.x[i][m]
+        tag_i = self.tag[i]
         n_last = ti.static(self.ncell[last])
         wraps = ti.static(self.periodic[last])
         for off in ti.grouped(ti.ndrange(*([(-reach, reach + 1)] * last))):
@@ -297,14 +311,15 @@ class NeighbourGrid:
                             if img != 0:  # the same rounding from both ends of the pair, as in pair()
                                 r[m] = self.through_plane(x_im, x_j[m], plane)
                         if r.norm_sqr() < self.support * self.support:
-                            if (img != 0 or j != i) and not (wall_i and self.kind[j] == WALL):
+                            tag_j = self.tag[j]
+                            if (img != 0 or j != i) and not (wall_i and tag_j < 0):
                                 if n_i < self.capacity:
                                     self.entries[i, n_i] = (j << 2) | img
                                 n_i += 1
                                 if ti.static(self.sums_kernel):
                                     w_sum += self.kernel.w(r.norm())
                                 if ti.static(self.finds_near):
-                                    if self.kind[j] != WALL and self.colour[j] != self.colour[i]:
+                                    if tag_j >= 0 and tag_j != tag_i:
                                         other += 1
         return n_i, w_sum, other
 
