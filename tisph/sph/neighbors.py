@@ -21,7 +21,8 @@
   pass: one load a pair instead of three (kind, colour of j and of i), 10 % of the build on the 3D drop.
 - Measured and not kept: a scan of only the cells that meet the support (a third fewer candidates in 3D) made
   the build 35 % slower (the per-column bounds cost more than the candidates they save); a pass over the
-  stored lists costs 0.66 bare density passes, so Verlet lists with a skin would not pay.
+  stored lists costs 0.66 bare density passes (one thread, 3D drop): with a 10 % skin (a third more entries in
+  every pair pass) and a rebuild every few steps, Verlet lists would cost about what the build does now.
 """
 
 import math
