@@ -164,20 +164,21 @@ def _pv():
     return pv
 
 
-def view_axes():
-    """Unit vectors right, up (on the screen) and towards the camera."""
-    direction = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
+def view_axes(direction=VIEW_DIRECTION):
+    """Unit vectors right, up (on the screen) and towards the camera, for a camera on `direction` (from the
+    object towards the camera; not along z)."""
+    direction = np.asarray(direction, float) / np.linalg.norm(direction)
     right = np.cross([0.0, 0.0, 1.0], direction)
     right /= np.linalg.norm(right)
     return right, np.cross(direction, right), direction
 
 
-def view_extent(points) -> np.ndarray:
-    """The width, height and depth of a point set as the camera sees it."""
-    return np.ptp(np.asarray(points, float) @ np.stack(view_axes(), axis=1), axis=0)
+def view_extent(points, direction=VIEW_DIRECTION) -> np.ndarray:
+    """The width, height and depth of a point set as the camera on `direction` sees it."""
+    return np.ptp(np.asarray(points, float) @ np.stack(view_axes(direction), axis=1), axis=0)
 
 
-def _camera(pl, centre, extent, fill: float) -> float:
+def _camera(pl, centre, extent, fill: float, direction=VIEW_DIRECTION) -> float:
     """Camera on VIEW_DIRECTION from centre, at a distance where an object of this view_extent fills `fill` of
     the view (of its height or width, whichever is tighter); returns the pixels per unit length at the centre."""
     width, height, depth = extent
@@ -185,7 +186,7 @@ def _camera(pl, centre, extent, fill: float) -> float:
     half_height = 0.5 * max(height, width * h_px / w_px) / fill
     distance = half_height / np.tan(np.radians(VIEW_ANGLE / 2)) + 0.5 * depth
     pl.camera.focal_point = tuple(centre)
-    pl.camera.position = tuple(np.asarray(centre) + distance * view_axes()[2])
+    pl.camera.position = tuple(np.asarray(centre) + distance * view_axes(direction)[2])
     pl.camera.up = (0.0, 0.0, 1.0)
     pl.camera.view_angle = VIEW_ANGLE
     pl.camera.clipping_range = (0.05 * distance, 4 * distance)
@@ -209,9 +210,9 @@ def _shot(pl, own: bool) -> np.ndarray:
     return img
 
 
-def surface_image(surface, gamma_range, centre, extent, pl=None) -> np.ndarray:
-    """The surface, coloured by its 'gamma' array in gamma_range (else the drop colour). A plotter passed in is
-    reused (its actors replaced), else one of SURFACE_PX is made and closed."""
+def surface_image(surface, gamma_range, centre, extent, pl=None, direction=VIEW_DIRECTION) -> np.ndarray:
+    """The surface, coloured by its 'gamma' array in gamma_range (else the drop colour), seen from `direction`.
+    A plotter passed in is reused (its actors replaced), else one of SURFACE_PX is made and closed."""
     own, pl = pl is None, pl or plotter(SURFACE_PX)
     pl.remove_actor("surface")
     if surface is not None:
@@ -221,7 +222,7 @@ def surface_image(surface, gamma_range, centre, extent, pl=None) -> np.ndarray:
             pl.add_mesh(surface, scalars="gamma", cmap=render.GAMMA_CMAP, clim=gamma_range, **style)
         else:
             pl.add_mesh(surface, color=render.PHASE_COLOURS[DROP], **style)
-    _camera(pl, centre, extent, VIEW_FILL)
+    _camera(pl, centre, extent, VIEW_FILL, direction)
     return _shot(pl, own)
 
 
