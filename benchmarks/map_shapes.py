@@ -2,13 +2,14 @@
 
 For every case of a sweep folder (its sweep.json, in the sweep's order) the last good state of the case's
 checkpoint.npz (a finished run writes one at its end) is drawn as the drop surface c = 1/2 with every piece
-that left it, coloured by Gamma on one range for all tiles (0 to the largest of the surfaces' GAMMA_PERCENTILE-th
-percentiles of the interpolated Gamma, as render.gamma_limits takes it of the particles), by the 3D frame painter's surface view (tisph/output/render3d.py: a half box is mirrored
-first). Each tile is titled with the case's parameters, the regime the sweep recorded, the time of the state,
-and its droplets. A JSON beside the PNG records the commit, the command, the sweep folder and, per case, the
-state's time, regime, droplets and largest share.
+that left it, by the 3D frame painter's surface view (tisph/output/render3d.py; a half box is mirrored first),
+seen from the side (SIDE_VIEW), on one length scale, coloured by the interpolated Gamma on one range for all
+tiles: 0 to the largest of the surfaces' GAMMA_PERCENTILE-th percentiles (as render.gamma_limits takes it of
+the particles). Each tile is titled with the case's parameters, the regime the sweep recorded, the time of the
+state, and its droplets. A JSON beside the PNG records the commit, the command, the sweep folder and, per case,
+the state's time, regime, droplets and largest share.
 
-    python benchmarks/map_shapes.py runs/fig8-3d-res6 --name fig8-3d-res6-shapes [--columns 4]
+    python benchmarks/map_shapes.py runs/fig8-3d-res6 --name fig8-3d-res6-shapes [--columns 2]
 
 A case without a checkpoint (not run, or run without --checkpoint-seconds) is left out, and named.
 """
