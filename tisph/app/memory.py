@@ -60,7 +60,7 @@ TABLE = (
     ("fields", "", "i32", (3, 0), "phase, kind, pid (sph/solver.py _allocate)"),
     ("fields", "", "real", (0, 3), "scratch copies of x, v, acc for the cell sort (sph/neighbors.py register)"),
     ("fields", "", "i32", (3, 0), "scratch copies of phase, kind, pid (sph/neighbors.py register)"),
-    ("fields", "", "i32", (4, 0), "cell_of, perm, unranked, count (sph/neighbors.py NeighbourGrid)"),
+    ("fields", "", "i32", (5, 0), "cell_of, perm, unranked, count, tag (sph/neighbors.py NeighbourGrid)"),
     ("fields", "", "real", (1, 0), "kernel_sum (sph/neighbors.py NeighbourGrid)"),
     ("fields", "", "i32", "capacity", "entries: n x capacity neighbour codes (sph/neighbors.py NeighbourGrid)"),
     ("fields", "", "i32", "cells", "cell_count, cell_start (sph/neighbors.py NeighbourGrid)"),
