@@ -27,7 +27,8 @@ about two more snapshots while it lasts). PROCESS_BYTES is added once: interpret
 with its compiled kernels, matplotlib (a tiny run peaks at about 180 MB resident). Measured peak resident
 memory, static_drop, 2 steps with a diagnostics row each, f64, cpu: 2D res 200 (640k particles) 732 MB for
 an estimate of 857 MB; 3D res 20 (512k particles) 1.04 GB for an estimate of 1.18 GB (the slopes between res
-100 and 200 in 2D, 10 and 20 in 3D, 881 and 1703 bytes per particle, against the table's 871 and 1717).
+100 and 200 in 2D, 10 and 20 in 3D, 881 and 1703 bytes per particle, against the table's 871 and 1717 at
+the time; with the fields added since, the grid's tag among them, the table gives 884 and 1732).
 
 Available memory: MemAvailable of /proc/meminfo (os.sysconf's available physical pages where there is none),
 lowered to the headroom of a cgroup memory limit when the process runs under one (containers), reclaimable
