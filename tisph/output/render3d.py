@@ -179,7 +179,7 @@ def view_extent(points, direction=VIEW_DIRECTION) -> np.ndarray:
 
 
 def _camera(pl, centre, extent, fill: float, direction=VIEW_DIRECTION) -> float:
-    """Camera on VIEW_DIRECTION from centre, at a distance where an object of this view_extent fills `fill` of
+    """Camera on `direction` from centre, at a distance where an object of this view_extent fills `fill` of
     the view (of its height or width, whichever is tighter); returns the pixels per unit length at the centre."""
     width, height, depth = extent
     w_px, h_px = pl.window_size
