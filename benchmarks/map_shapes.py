@@ -37,8 +37,7 @@ def end_state(case_dir: Path) -> dict | None:
     path = case_dir / checkpoint.NAME
     if not path.is_file():
         return None
-    _, good, _ = checkpoint.load(path)
-    return {k: np.asarray(v) for k, v in good.items()}
+    return checkpoint.load(path)[1]
 
 
 def title(row: dict, axes: list, t: float) -> str:

@@ -245,7 +245,7 @@ class NeighbourGrid:
                 if ti.static(self.mirror_axis >= 0):
                     near = img == 0 or abs(p[self.mirror_axis] - self.x[i][self.mirror_axis]) < 2.0 * self.support
                 if near:
-                    n_i, w_sum, other = self._scan(i, p, img, n_i, w_sum, other, wall_i)
+                    n_i, w_sum, other = self._scan(i, p, img, n_i, w_sum, other)
             self.count[i] = ti.min(n_i, self.capacity)
             if ti.static(self.sums_kernel):
                 if not wall_i:
@@ -257,7 +257,7 @@ class NeighbourGrid:
                 ti.atomic_max(self.max_count[None], n_i)
 
     @ti.func
-    def _scan(self, i, p, img, n_i, w_sum, other, wall_i):
+    def _scan(self, i, p, img, n_i, w_sum, other):
         """Append the neighbours of p (x_i or its image img) to row i, in cell order then slot order; add
         their kernel values to w_sum (when the grid has the kernel) and count in `other` the fluid ones of
         another colour (when it has the colour).
@@ -313,7 +313,7 @@ class NeighbourGrid:
                                 r[m] = self.through_plane(x_im, x_j[m], plane)
                         if r.norm_sqr() < self.support * self.support:
                             tag_j = self.tag[j]
-                            if (img != 0 or j != i) and not (wall_i and tag_j < 0):
+                            if (img != 0 or j != i) and not (tag_i < 0 and tag_j < 0):  # no wall-wall pairs
                                 if n_i < self.capacity:
                                     self.entries[i, n_i] = (j << 2) | img
                                 n_i += 1
