@@ -4,6 +4,7 @@ change), each run an ordinary run directory; the real 2D window under Xvfb draws
 bar; the device-side shape agrees with diagnostics.deformation; the frame pacing; bad --gui options are one
 line and exit 2."""
 import json
+import time
 
 import imageio
 import imageio.v3 as iio
@@ -20,7 +21,8 @@ SMALL = ["--preset", "fig2-surfactant", "--res", "5", "--t-end", "0.3"]
 
 
 class ScriptedWindow:
-    """Window2D's interface without a display: keys and slider moves come from a script of (frame, event)."""
+    """Session's window interface (remote.Remote2D's) without a display: keys and slider moves come from a
+    script of (frame, event)."""
 
     def __init__(self, script):
         self.script, self.frame, self.drawn, self.shown = dict(script), 0, [], []
@@ -45,19 +47,56 @@ class ScriptedWindow:
     def reset_sliders(self):
         self.reset = dict(self.live.values)
 
-    def draw(self, info):
+    def present(self, info, path=None, capture=False):
         self.drawn.append(info)
+        image = np.full((64, 96, 3), 40 * (len(self.drawn) % 6), np.uint8)
+        if path:
+            iio.imwrite(path, image)
+        self.shown.append(path)
+        return True, image if capture else None
+
+    def close(self):
+        self.closed = True
+
+
+class SlowWindow:
+    """window2d.Window2D's methods without a display, for window2d.serve in the window's process (spawned: it
+    imports this module): each frame takes DRAW_S, several of the solver's frames at a step or two each; at the
+    2nd frame shown the Ca slider moved to 99 (refused), at the 5th the s key, at the 8th ESC."""
+
+    DRAW_S = 0.15
+
+    def __init__(self, size):
+        self.frames, self.values = 0, {}
+
+    def layout(self, radius, sliders, values, bar):
+        self.values = dict(values)
+
+    def set_sliders(self, values):
+        self.values.update(values)
+
+    def slider_values(self):
+        return dict(self.values)
+
+    def keys(self):
+        return {5: ["s"], 8: ["quit"]}.get(self.frames, [])
+
+    def draw(self, pos, rgb, info):
+        time.sleep(self.DRAW_S)
+        self.frames += 1
+        if self.frames == 2:
+            self.values["Ca"] = 99.0
 
     def image(self):
-        return np.full((64, 96, 3), 40 * (len(self.drawn) % 6), np.uint8)
+        """The frame's number, and 1 while the Ca slider stands at the refused 99."""
+        return np.full((32, 48, 3), (self.frames, self.values["Ca"] == 99.0, 0), np.uint8)
 
     def show(self, path=None):
         if path:
             iio.imwrite(path, self.image())
-        self.shown.append(path)
 
     def close(self):
-        self.closed = True
+        pass
 
 
 def session_run(tmp_path, monkeypatch, script, **request):
@@ -86,6 +125,24 @@ def test_session_sliders_recording_and_screenshot(tmp_path, monkeypatch):
     assert info["gamma_top"] == pytest.approx(3.0) and info["trace"].shape == (10, 3) and info["steps_per_frame"] >= 1
     window_stats = summary["window"]
     assert window_stats["frames"] == 10 and window_stats["frames_per_s"] > 0 and window_stats["steps_per_frame"] >= 1
+
+
+def test_window_process_drops_frames_it_cannot_draw_and_waits_for_a_screenshot(tmp_path, monkeypatch):
+    """The 2D window draws in its own process (remote.Remote2D, window2d.serve): a window slower than the
+    solver's frames gets the newest frame when it is free, the others are dropped, not waited for; a screenshot
+    waits for its frame; the keys and the refused slider move of the frames shown reach the session."""
+    from tisph.windows.remote import Remote2D
+
+    monkeypatch.setattr(session, "open_window", lambda dim: Remote2D(window_class=SlowWindow))
+    monkeypatch.setenv("DISPLAY", ":stand-in")
+    req = RunRequest(preset="fig2-surfactant", res=5, t_end=100.0, out=str(tmp_path / "w"), quiet=True, gui=True)
+    code, summary = session.interactive(req, execute)
+    assert code == 0 and summary["status"] == "closed"  # ESC at the 8th frame shown
+    stats = summary["window"]
+    assert stats["frames"] == 8 and stats["frames_dropped"] > 0
+    shot = iio.imread(tmp_path / "w" / "screenshot_001.png")[0, 0]
+    assert shot[0] == 6  # the frame after the s key
+    assert shot[1] == 0 and "live_changes" not in summary  # Ca = 99 refused (outside its range), the slider set back
 
 
 def test_beta_slider_carries_alpha_hat_and_keeps_the_tension(tmp_path, monkeypatch):

@@ -1,5 +1,6 @@
 """The live windows' session: a run you watch and steer. `run --gui` opens the 2D window (window2d.py,
-ti.GUI) or the 3D one (tisph/windows/window3d.py, ti.ui GGUI); Session drives either between the solver's steps, and
+ti.GUI, drawn in a process of its own through remote.py, while the solver steps on the other cores) or the 3D
+one (tisph/windows/window3d.py, ti.ui GGUI, in this process); Session drives either between the solver's steps, and
 interactive runs the window's runs. Keys: controls.KEYS_HELP. Each run the window shows is an ordinary run
 directory (diagnostics.csv, summary.json, ...): r starts the run again with the parameters as they are now
 (same folder), 1/2/3 start a preset in the folder OUT-PRESET; a run the window closes ends with status
@@ -16,7 +17,6 @@ import taichi as ti
 
 from tisph.model.params import InputError
 from tisph.windows import controls
-from tisph.windows.window2d import Window2D
 
 SHOWN = {"Ca": "Ca", "Re": "Re", "viscosity_ratio": "lambda", "gamma0": "Gamma0", "Pe_s": "Pe_s", "beta": "beta"}
 
@@ -44,7 +44,7 @@ class Session:
 
     def attach(self, runner):
         self.runner, self.pending, self.paused = runner, 0, False
-        self.counts = {"frames": 0, "steps": 0, "draw_s": 0.0, "first": None, "last": None}
+        self.counts = {"frames": 0, "dropped": 0, "steps": 0, "draw_s": 0.0, "first": None, "last": None}
         self.trace.clear()
         self.recorder.out_dir = runner.prep.out
         self.window.attach(runner)
@@ -74,30 +74,34 @@ class Session:
                     self.window.reset_sliders()
                     self.message = str(err)
             self.sample()
-            self.window.draw(self.info("paused (SPACE)" if self.paused and state == "running" else state))
-            if self.recorder.on:
-                self.recorder.add(self.window.image())
-            self.frames += 1
-            last = self.frame_limit and self.frames >= self.frame_limit
+            last = self.frame_limit and self.frames + 1 >= self.frame_limit
             if last:
                 self.shot = self.runner.prep.out / "window.png"
-            self.window.show(str(self.shot) if self.shot else None)
-            if self.shot:
-                self.message, self.shot = f"saved {self.shot}", None
-            if last:
-                self.action = "quit"
-                return False
-            self.pacer.drawn(time.perf_counter() - start)
+            info = self.info("paused (SPACE)" if self.paused and state == "running" else state)
+            shown, image = self.window.present(info, str(self.shot) if self.shot else None, self.recorder.on)
+            if shown:
+                self.frames += 1
+                if image is not None:
+                    self.recorder.add(image)
+                if self.shot:
+                    self.message, self.shot = f"saved {self.shot}", None
+                if last:
+                    self.action = "quit"
+                    return False
+                self.pacer.drawn(time.perf_counter() - start)
             self.clock = time.perf_counter()
             if state == "running" and not self.paused:
-                self.count_frame(self.clock - start)
+                self.count_frame(self.clock - start, shown)
             if not self.paused:
                 return True
             self.pacer.pause()
             time.sleep(1 / controls.TARGET_FPS)
 
-    def count_frame(self, draw_s: float):
+    def count_frame(self, draw_s: float, shown: bool):
         c = self.counts
+        if not shown:  # the window was still drawing the last frame (remote.Remote2D)
+            c["dropped"] += int(c["first"] is not None)
+            return
         c["frames"] += 1
         c["draw_s"] += draw_s
         if c["first"] is None:  # from the first frame on: compiling the step kernels is not counted
@@ -105,15 +109,18 @@ class Session:
         c["last"] = (self.clock, self.runner.sim.t)
 
     def stats(self) -> dict:
-        """For summary.json: frames drawn while running, frames/s and simulated time per wall second between
-        the first and the last of them, steps per frame, and the drawing time per frame (ms)."""
+        """For summary.json: frames shown while running, frames/s and simulated time per wall second between
+        the first and the last of them, steps per frame, the solver's time per frame outside its steps (ms: keys,
+        sliders, the trace, painting and handing the frame over, or drawing it in 3D), and the frames dropped
+        because the window was still drawing the last one."""
         c = self.counts
         if c["first"] is None or c["frames"] < 2:
             return {"frames": c["frames"]}
         wall = c["last"][0] - c["first"][0]
         return {"frames": c["frames"], "frames_per_s": (c["frames"] - 1) / wall,
                 "time_units_per_s": (c["last"][1] - c["first"][1]) / wall,
-                "steps_per_frame": c["steps"] / (c["frames"] - 1), "draw_ms": 1e3 * c["draw_s"] / c["frames"]}
+                "steps_per_frame": c["steps"] / (c["frames"] - 1), "draw_ms": 1e3 * c["draw_s"] / c["frames"],
+                "frames_dropped": c["dropped"]}
 
     def linger(self, state: str):
         """After a run ended (t_end or a failure): the window stays, paused, until an action."""
@@ -164,7 +171,9 @@ def open_window(dim: int):
         from tisph.windows.window3d import Window3D
 
         return Window3D()
-    return Window2D()
+    from tisph.windows.remote import Remote2D
+
+    return Remote2D()
 
 
 def interactive(req, execute) -> tuple[int, dict | None]:
@@ -173,6 +182,8 @@ def interactive(req, execute) -> tuple[int, dict | None]:
     from tisph.app.run import prepare
 
     check_display(req.dim)
+    if req.dim == 2 and req.threads is None:  # the 2D window draws in a process of its own, on a core of its own
+        req = replace(req, threads=max(1, (os.cpu_count() or 1) - 1))
     original, session, base, result = replace(req), None, None, (0, None)
     while True:
         prep = prepare(req)

@@ -305,6 +305,13 @@ class Window3D:
             g.text(controls.KEYS_HELP)
 
     # -- output -----------------------------------------------------------------------------------------------
+    def present(self, info: dict, path: str | None = None, capture: bool = False) -> tuple[bool, np.ndarray | None]:
+        """Draw and show a frame (saved to path when given); (True: always shown, its image when captured)."""
+        self.draw(info)
+        image = self.image() if capture else None
+        self.show(path)
+        return True, image
+
     def show(self, path: str | None = None):
         if path:
             self.window.save_image(str(path))  # this frame, before show() presents it
