@@ -3,10 +3,12 @@
 For each resolution the 2D window runs the paper's Fig. 2 surfactant drop (the preset fig2-surfactant: 8R x 4R
 box, Gamma0 = 1, Pe_s = 10) for a fixed number of frames under a virtual display (xvfb-run, unless DISPLAY is
 set), with the Session's own pacing (steps per frame chosen to hold 30 frames/s); the numbers are the window's
-statistics in summary.json (from the first frame on, so compiling is not counted). Beside each, the same case
-without a window for a fixed number of steps: steps/s and time units/s of the bare solver, the most a window
-could show; and in this process the cost of a step of the fused solver (one kernel launch a step, the default)
-against the staged one (a launch per stage, Solver(fused=False)), the per-step overhead at small N. Targets
+statistics in summary.json (from the first frame on, so compiling is not counted; frames shown, and those
+dropped while the window, drawing in its own process, was busy with the last one). Beside each, the same case
+without a window for a fixed number of steps, on the threads the window leaves the solver (all cores but one):
+steps/s and time units/s of the bare solver, the most a window could show; and in this process the cost of a
+step of the fused solver (one kernel launch a step, the default) against the staged one (a launch per stage,
+Solver(fused=False)), the per-step overhead at small N. Targets
 (issue: teaching window): >= 30 frames/s with >= 0.5 time units/s at R/dx = 10 on 2 cores.
 Writes benchmarks/results/interactive.json (with the commit, the load average before each run) and .png.
 
@@ -32,8 +34,9 @@ CASE = ["--preset", "fig2-surfactant", "--t-end", "1000", "--quiet", "--no-rende
 TARGET_FPS, TARGET_RATE, TARGET_RES = 30.0, 0.5, 10
 
 
-def tisph(args, display: bool) -> dict:
-    """Run `python -m tisph run ARGS` (under xvfb-run when a display is wanted and none is set); its summary."""
+def tisph(args, display: bool, threads: int | None = None) -> dict:
+    """Run `python -m tisph run ARGS` (under xvfb-run when a display is wanted and none is set; on `threads`
+    Taichi CPU threads when given); its summary."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "tisph", "run", *args, "--out", tmp]
         if display and not os.environ.get("DISPLAY"):
@@ -41,6 +44,8 @@ def tisph(args, display: bool) -> dict:
                 sys.exit("benchmarks/interactive.py: needs a display or xvfb-run (apt-get install xvfb)")
             cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24", *cmd]
         env = dict(os.environ, TI_SKIP_VERSION_CHECK="ON", MPLBACKEND="Agg")
+        if threads:
+            env["TI_CPU_MAX_NUM_THREADS"] = str(threads)
         proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
         if proc.returncode != 0:
             sys.exit(f"{' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
@@ -72,7 +77,8 @@ def step_costs(res: float, steps: int) -> dict:
 def measure(res: float, frames: int, steps: int) -> dict:
     load = os.getloadavg()[0]
     window = tisph([*CASE, "--res", f"{res:g}", "--gui", "--gui-frames", str(frames)], display=True)
-    bare = tisph([*CASE, "--res", f"{res:g}", "--max-steps", str(steps)], display=False)
+    bare = tisph([*CASE, "--res", f"{res:g}", "--max-steps", str(steps)], display=False,
+                 threads=max(1, (os.cpu_count() or 1) - 1))  # as session.interactive leaves the solver
     step_s = bare["n_fluid"] / bare["particle_steps_per_s"]  # the timed steps (compiling excluded)
     dt = bare["t"] / bare["steps"]
     row = {"res": res, "n_fluid": window["n_fluid"], "n_wall": window["n_wall"], "load_before": load,
@@ -80,7 +86,8 @@ def measure(res: float, frames: int, steps: int) -> dict:
            "bare_particle_steps_per_s": bare["particle_steps_per_s"], "dt": dt, **step_costs(res, steps)}
     print(f"R/dx {res:g}: {row['frames_per_s']:.1f} frames/s, {row['steps_per_frame']:.1f} steps/frame, "
           f"{row['time_units_per_s']:.3f} time units/s (no window {row['bare_time_units_per_s']:.3f}, "
-          f"{row['bare_steps_per_s']:.0f} steps/s), drawing {row['draw_ms']:.1f} ms/frame; a step "
+          f"{row['bare_steps_per_s']:.0f} steps/s), {row['draw_ms']:.1f} ms/frame in the solver's process, "
+          f"{row.get('frames_dropped', 0)} frames dropped; a step "
           f"{row['staged_ms_per_step']:.2f} ms staged, {row['fused_ms_per_step']:.2f} ms fused; load {load:.2f}",
           flush=True)
     return row
@@ -96,7 +103,7 @@ def plot(rows, path):
     a1.grid(True, alpha=0.3)
     a1.legend(fontsize=7)
     a2.plot(res, [r["time_units_per_s"] for r in rows], "o-", label="window")
-    a2.plot(res, [r["bare_time_units_per_s"] for r in rows], "s--", label="solver alone (no window)")
+    a2.plot(res, [r["bare_time_units_per_s"] for r in rows], "s--", label="solver alone (no window, same threads)")
     a2.axhline(TARGET_RATE, color="k", ls="--", lw=0.8, label=f"target {TARGET_RATE:g} at R/dx {TARGET_RES}")
     a2.set_yscale("log")
     finish(fig, a2, path, "R/dx", "simulated time units / wall s",

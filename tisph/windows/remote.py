@@ -99,7 +99,8 @@ class Remote2D:
         sliders = [(p.name, *controls.slider_range(p, self.live.values[p.name])) for p in params]
         self._wait()
         self.seq += 1
-        self._send("layout", radius, sliders, self._slider_values(), self.screen.packed_table, self.seq)
+        self.values = self._slider_values()  # this run's: the last run's slider positions are no changes to it
+        self._send("layout", radius, sliders, self.values, self.screen.packed_table, self.seq)
 
     def _slider_values(self) -> dict:
         return {name: self.live.values[name] for name in self.names if name in self.live.values}
