@@ -13,7 +13,8 @@ walls 2R away and Re = 1 alone make a clean drop deform ~1.9x the first-order va
 shear against theory"), and the tips' kernel-averaged Gamma climbs to 1/beta = 3 (it passes it near t = 3 and again at
 t = 4), while the per-particle Gamma_max in diagnostics.csv jumps to ~11 on band-edge particles with a tiny area
 (not what the tips carry, so diagnostics.png does not plot it). --preset fig2-clean or --set gamma0=0 gives the
-clean drop.
+clean drop. With --gui the same case runs in the live window (Ca, Re, Pe_s and beta on sliders; keys on the
+window), as `python -m tisph run --gui` opens it.
 
 Writes to renders/shear_drop/: frames/*.png, movie.mp4 (and movie.gif with --gif), diagnostics.csv and
 diagnostics.png (D(t) with its theory line and the kernel-averaged Gamma_max(t) with the level 1/beta when the
@@ -28,6 +29,7 @@ from pathlib import Path
 import _common
 from tisph.app.run import EXIT_OK, RunRequest, run
 from tisph.output.plots import plot_diagnostics
+from tisph.windows.session import interactive
 
 # Small enough to finish in about a minute on two CPU cores, compilation included.
 DEFAULTS = {"dim": 2, "res": 10, "t_end": 4.0, "frames": 40, "out": "renders/shear_drop"}
@@ -53,7 +55,10 @@ def parse(argv=None) -> tuple:
                    help="TOML file of live parameters (e.g. 'Ca = 0.4'), re-read every 10 steps: edit it while the "
                         "demo runs; changes are logged and shown on the frames")
     p.add_argument("--gui", action="store_true",
-                   help="interactive 2D window with sliders for the live parameters (needs a display)")
+                   help="the live window with sliders for the live parameters, as `python -m tisph run --gui` "
+                        "(needs a display; 3D also a Vulkan driver)")
+    p.add_argument("--gui-frames", type=int, default=None, metavar="N",
+                   help="with --gui: close the window after N frames, saving the last as OUT/window.png")
     return _common.parse(p, argv)
 
 
@@ -65,8 +70,8 @@ def main(argv=None) -> int:
     req = RunRequest(scene="shear_drop", preset=args.preset, dim=args.dim, res=args.res, t_end=t_end,
                      overrides=overrides, arch=args.arch, max_steps=args.max_steps, out=args.out,
                      render=not args.no_render, quiet=args.quiet, frames=args.frames, vtk=args.vtk, gif=args.gif,
-                     arrows=args.arrows, live=args.live, gui=args.gui)
-    code, summary = run(req)
+                     arrows=args.arrows, live=args.live, gui=args.gui, gui_frames=args.gui_frames)
+    code, summary = run(req, interactive if args.gui else None)
     out = Path(args.out)
     if summary is not None and not args.no_render:
         columns = plot_diagnostics(out / "diagnostics.csv", out / "diagnostics.png")

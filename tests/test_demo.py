@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from launch import ROOT, python
+from display import display
+from launch import ENV, ROOT, python
 from pictures import not_blank
 from tisph.io import results
 from tisph.io.vtk import read_pvd
@@ -123,6 +124,19 @@ def test_demo_help_and_bad_input():
     assert bad.returncode == 2 and "Ca" in bad.stderr
     unknown = demo("--preset", "no-such-case", timeout=120)  # passed through to the runner, which refuses it
     assert unknown.returncode == 2 and "preset" in unknown.stderr
+
+
+@pytest.mark.slow
+def test_demo_opens_the_live_window(tmp_path):
+    """--gui runs the demo's case in the live window (its drawing process included), as a teacher starts it."""
+    out = tmp_path / "gui"
+    with display() as name:
+        done = python(DEMO, "--arch", "cpu", "--res", "5", "--gui", "--gui-frames", "3", "--no-render", "--quiet",
+                      "--out", str(out), env=dict(ENV, DISPLAY=name), timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "closed" and summary["window"]["frames"] >= 1
+    assert not_blank(iio.imread(out / "window.png")[..., :3])
 
 
 # ---- the teaching demos (demos/*.py besides shear_drop), each for a couple of frames ------------------------
