@@ -5,12 +5,15 @@ box, Gamma0 = 1, Pe_s = 10) for a fixed number of frames under a virtual display
 set), with the Session's own pacing (steps per frame chosen to hold 30 frames/s); the numbers are the window's
 statistics in summary.json (from the first frame on, so compiling is not counted; frames shown, and those
 dropped while the window, drawing in its own process, was busy with the last one). Beside each, the same case
-without a window for a fixed number of steps, on the threads the window leaves the solver (all cores but one):
-steps/s and time units/s of the bare solver, the most a window could show; and in this process the cost of a
+without a window for as many steps as the window's run made (a step costs more as the drop deforms: at R/dx 10,
+2.9 ms over the first 600 steps, 3.6 ms over the first 3 300, one thread): steps/s and time units/s of the bare
+solver, the most a window could show; and in this process the cost of a
 step of the fused solver (one kernel launch a step, the default) against the staged one (a launch per stage,
 Solver(fused=False)), the per-step overhead at small N. Targets
 (issue: teaching window): >= 30 frames/s with >= 0.5 time units/s at R/dx = 10 on 2 cores.
-Writes benchmarks/results/interactive.json (with the commit, the load average before each run) and .png.
+Each resolution starts once the 1-minute load average is below 1 (at most 3 minutes' wait), so the last one's
+threads do not weigh on it. Writes benchmarks/results/interactive.json (with the commit, the load average
+before each run) and .png.
 
     python benchmarks/interactive.py [--res 8,10,15] [--frames 300] [--steps 600]
 """
@@ -34,9 +37,8 @@ CASE = ["--preset", "fig2-surfactant", "--t-end", "1000", "--quiet", "--no-rende
 TARGET_FPS, TARGET_RATE, TARGET_RES = 30.0, 0.5, 10
 
 
-def tisph(args, display: bool, threads: int | None = None) -> dict:
-    """Run `python -m tisph run ARGS` (under xvfb-run when a display is wanted and none is set; on `threads`
-    Taichi CPU threads when given); its summary."""
+def tisph(args, display: bool) -> dict:
+    """Run `python -m tisph run ARGS` (under xvfb-run when a display is wanted and none is set); its summary."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "tisph", "run", *args, "--out", tmp]
         if display and not os.environ.get("DISPLAY"):
@@ -44,8 +46,6 @@ def tisph(args, display: bool, threads: int | None = None) -> dict:
                 sys.exit("benchmarks/interactive.py: needs a display or xvfb-run (apt-get install xvfb)")
             cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24", *cmd]
         env = dict(os.environ, TI_SKIP_VERSION_CHECK="ON", MPLBACKEND="Agg")
-        if threads:
-            env["TI_CPU_MAX_NUM_THREADS"] = str(threads)
         proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
         if proc.returncode != 0:
             sys.exit(f"{' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
@@ -74,11 +74,21 @@ def step_costs(res: float, steps: int) -> dict:
     return costs
 
 
+def settled_load(below: float = 1.0, timeout_s: float = 180.0) -> float:
+    """The 1-minute load average once it falls below `below` (the last run's own threads fading out of it),
+    or after timeout_s: what it was when the next run starts."""
+    import time
+
+    start = time.monotonic()
+    while os.getloadavg()[0] >= below and time.monotonic() - start < timeout_s:
+        time.sleep(5)
+    return os.getloadavg()[0]
+
+
 def measure(res: float, frames: int, steps: int) -> dict:
-    load = os.getloadavg()[0]
+    load = settled_load()
     window = tisph([*CASE, "--res", f"{res:g}", "--gui", "--gui-frames", str(frames)], display=True)
-    bare = tisph([*CASE, "--res", f"{res:g}", "--max-steps", str(steps)], display=False,
-                 threads=max(1, (os.cpu_count() or 1) - 1))  # as session.interactive leaves the solver
+    bare = tisph([*CASE, "--res", f"{res:g}", "--max-steps", str(window["steps"])], display=False)
     step_s = bare["n_fluid"] / bare["particle_steps_per_s"]  # the timed steps (compiling excluded)
     dt = bare["t"] / bare["steps"]
     row = {"res": res, "n_fluid": window["n_fluid"], "n_wall": window["n_wall"], "load_before": load,
@@ -103,7 +113,7 @@ def plot(rows, path):
     a1.grid(True, alpha=0.3)
     a1.legend(fontsize=7)
     a2.plot(res, [r["time_units_per_s"] for r in rows], "o-", label="window")
-    a2.plot(res, [r["bare_time_units_per_s"] for r in rows], "s--", label="solver alone (no window, same threads)")
+    a2.plot(res, [r["bare_time_units_per_s"] for r in rows], "s--", label="solver alone (no window, same steps)")
     a2.axhline(TARGET_RATE, color="k", ls="--", lw=0.8, label=f"target {TARGET_RATE:g} at R/dx {TARGET_RES}")
     a2.set_yscale("log")
     finish(fig, a2, path, "R/dx", "simulated time units / wall s",
@@ -114,7 +124,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--res", default="8,10,15", help="resolutions R/dx (default 8,10,15)")
     p.add_argument("--frames", type=int, default=300, help="frames per window run (default 300)")
-    p.add_argument("--steps", type=int, default=600, help="steps of the run without a window (default 600)")
+    p.add_argument("--steps", type=int, default=600,
+                   help="steps of the in-process fused / staged step timing (default 600)")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results"), help="folder of interactive.json/png")
     args = p.parse_args(argv)
     rows = [measure(float(r), args.frames, args.steps) for r in args.res.split(",")]

@@ -68,7 +68,6 @@ class RunRequest:
     checkpoint_seconds: float | None = None  # wall-clock seconds between checkpoints
     resume: str | None = None  # set by resume_request: continue the run saved in this directory
     frame_interval: float | None = None  # a resumed run keeps its frame spacing
-    threads: int | None = None  # Taichi CPU threads; None: Taichi's choice (TI_CPU_MAX_NUM_THREADS, else all cores)
 
 
 @dataclass
@@ -215,7 +214,7 @@ def make_solver(prep: Prepared) -> tuple[str, Solver, LiveParameters]:
     """A fresh Taichi runtime on the prepared backend, the solver of the set-up and its live parameters;
     (the backend Taichi started, solver, live parameters). Shared by Runner and api.Simulation."""
     req = prep.request
-    backend = init_taichi(req.arch, req.precision, **({"cpu_max_num_threads": req.threads} if req.threads else {}))
+    backend = init_taichi(req.arch, req.precision)
     sim = Solver(prep.setup, prep.numerics, prep.values["density_error_bound"], prep.values["curvature"])
     return backend, sim, LiveParameters(prep.scene, prep.values, req.dim, req.res, sim)
 

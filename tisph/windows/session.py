@@ -1,5 +1,5 @@
 """The live windows' session: a run you watch and steer. `run --gui` opens the 2D window (window2d.py,
-ti.GUI, drawn in a process of its own through remote.py, while the solver steps on the other cores) or the 3D
+ti.GUI, drawn in a process of its own through remote.py, while the solver steps) or the 3D
 one (tisph/windows/window3d.py, ti.ui GGUI, in this process); Session drives either between the solver's steps, and
 interactive runs the window's runs. Keys: controls.KEYS_HELP. Each run the window shows is an ordinary run
 directory (diagnostics.csv, summary.json, ...): r starts the run again with the parameters as they are now
@@ -182,8 +182,6 @@ def interactive(req, execute) -> tuple[int, dict | None]:
     from tisph.app.run import prepare
 
     check_display(req.dim)
-    if req.dim == 2 and req.threads is None:  # the 2D window draws in a process of its own, on a core of its own
-        req = replace(req, threads=max(1, (os.cpu_count() or 1) - 1))
     original, session, base, result = replace(req), None, None, (0, None)
     while True:
         prep = prepare(req)
