@@ -36,7 +36,8 @@ class Remote2D:
         if not self.conn.poll(OPEN_TIMEOUT_S) or self._receive() != ("ready",):
             self.process.join(1.0)
             raise InputError(f"--gui: the window could not open (its process ended with exit code "
-                             f"{self.process.exitcode})")
+                             f"{self.process.exitcode}; a script that opens it must start from "
+                             f"`if __name__ == '__main__':`, as the window's process imports it again)")
 
     # -- the pipe ---------------------------------------------------------------------------------------------
     def _receive(self):
