@@ -117,7 +117,7 @@ def test_demo_help_and_bad_input():
     helped = demo("--help", timeout=60)
     assert helped.returncode == 0
     for option in ("--dim", "--res", "--t-end", "--preset", "--frames", "--set", "--vtk", "--gif", "--no-render",
-                   "--arch"):
+                   "--arch", "--gui", "--gui-frames"):
         assert option in helped.stdout
     assert "Question:" in helped.stdout and "Look at:" in helped.stdout and "diagnostics.png" in helped.stdout
     bad = demo("--set", "Ca=-1", "--out", "/nonexistent-never-written", timeout=120)
