@@ -62,7 +62,8 @@ class ScriptedWindow:
 class SlowWindow:
     """window2d.Window2D's methods without a display, for window2d.serve in the window's process (spawned: it
     imports this module): each frame takes DRAW_S, several of the solver's frames at a step or two each; at the
-    2nd frame shown the Ca slider moved to 99 (refused), at the 5th the s key, at the 8th ESC."""
+    2nd frame shown the Ca slider moved to 99 (refused), at the 3rd and the 7th the m key, at the 5th the s key,
+    at the 8th ESC."""
 
     DRAW_S = 0.15
 
@@ -79,7 +80,7 @@ class SlowWindow:
         return dict(self.values)
 
     def keys(self):
-        return {5: ["s"], 8: ["quit"]}.get(self.frames, [])
+        return {3: ["m"], 5: ["s"], 7: ["m"], 8: ["quit"]}.get(self.frames, [])
 
     def draw(self, pos, rgb, info):
         time.sleep(self.DRAW_S)
@@ -130,7 +131,8 @@ def test_session_sliders_recording_and_screenshot(tmp_path, monkeypatch):
 def test_window_process_drops_frames_it_cannot_draw_and_waits_for_a_screenshot(tmp_path, monkeypatch):
     """The 2D window draws in its own process (remote.Remote2D, window2d.serve): a window slower than the
     solver's frames gets the newest frame when it is free, the others are dropped, not waited for; a screenshot
-    waits for its frame; the keys and the refused slider move of the frames shown reach the session."""
+    is the frame after its key, a movie the frames shown while recording; the keys and the refused slider move
+    of the frames shown reach the session."""
     from tisph.windows.remote import Remote2D
 
     monkeypatch.setattr(session, "open_window", lambda dim: Remote2D(window_class=SlowWindow))
@@ -143,6 +145,8 @@ def test_window_process_drops_frames_it_cannot_draw_and_waits_for_a_screenshot(t
     shot = iio.imread(tmp_path / "w" / "screenshot_001.png")[0, 0]
     assert shot[0] == 6  # the frame after the s key
     assert shot[1] == 0 and "live_changes" not in summary  # Ca = 99 refused (outside its range), the slider set back
+    movie = imageio.v2.get_reader(tmp_path / "w" / "recording_001.mp4")
+    assert movie.count_frames() == 4  # m after the 3rd frame shown ... m after the 7th: the 4th to the 7th
 
 
 def test_beta_slider_carries_alpha_hat_and_keeps_the_tension(tmp_path, monkeypatch):

@@ -5,8 +5,9 @@ interface Session drives (attach, keys, slider_changes, reset_sliders, present, 
 A frame is painted here, on the device (Screen.paint_2d: window positions and colours, a few hundred
 microseconds), and sent; the window draws it while the solver goes on stepping. One frame is in flight at a
 time: when the window has not yet shown the last one, a new frame is dropped (present says so, and Session
-counts only the frames shown), so a slow window never holds up the solver. A screenshot or a movie frame
-waits for the window instead: those must be exactly the frame asked for.
+counts only the frames shown), so a slow window never holds up the solver. A frame that is saved (a
+screenshot) or recorded (a movie) is waited for until the window has drawn it; a movie so holds exactly the
+frames shown.
 """
 from __future__ import annotations
 
@@ -124,11 +125,11 @@ class Remote2D:
         return pressed
 
     def present(self, info: dict, path: str | None = None, capture: bool = False) -> tuple[bool, np.ndarray | None]:
-        """Paint and send a frame; (shown, image). Dropped (False) while the window still draws the last one,
-        unless it is to be saved to path or captured (its image returned, for a movie): then it waits."""
-        if self.gone or (self.in_flight and not (path or capture)):
+        """Paint and send a frame; (shown, image). Dropped (False) while the window still draws the last one.
+        A frame to be saved to path, or captured (its image returned, for a movie), waits until the window has
+        drawn it, so the file exists and the image is that frame."""
+        if self.gone or self.in_flight:
             return False, None
-        self._wait()
         top = info["gamma_top"] or 1.0
         self.screen.paint_2d(*self.mapping, top)
         if not self._send("frame", self.screen.pos.to_numpy(), self.screen.rgb.to_numpy(), info, path, capture):
