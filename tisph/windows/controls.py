@@ -58,6 +58,11 @@ def linked(changes: dict, values: dict) -> dict:
     return out
 
 
+def moved(positions: dict, values: dict) -> dict:
+    """The sliders whose positions differ from the run's values: {name: position}."""
+    return {k: v for k, v in positions.items() if k in values and abs(v - values[k]) > 1e-12}
+
+
 def slider_range(param, value: float) -> tuple[float, float]:
     """(lo, hi) of a live parameter's slider: its declared range, cut to 5x the starting value."""
     lo = param.lo or 0.0

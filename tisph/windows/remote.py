@@ -113,8 +113,7 @@ class Remote2D:
         self._send("sliders", self.values, self.seq)
 
     def slider_changes(self) -> dict:
-        return {k: v for k, v in self.values.items()
-                if k in self.live.values and abs(v - self.live.values[k]) > 1e-12}
+        return controls.moved(self.values, self.live.values)
 
     def keys(self) -> list:
         """Keys pressed in the window since the last call ('quit' also when the window is gone). The one place

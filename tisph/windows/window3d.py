@@ -186,8 +186,7 @@ class Window3D:
         self.values = {name: self.live.values[name] for name, _, _ in self.sliders}
 
     def slider_changes(self) -> dict:
-        return {k: v for k, v in self.values.items()
-                if k in self.live.values and abs(v - self.live.values[k]) > 1e-12}
+        return controls.moved(self.values, self.live.values)
 
     def keys(self) -> list:
         """Keys pressed since the last call ('quit' for ESC or the close button); GGUI names SPACE ' '."""
